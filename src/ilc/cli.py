@@ -1,0 +1,161 @@
+"""Command-line interface: a thin layer over ilc's public API.
+
+Every command prints a one-line message on stderr and exits with code 2 on bad
+input; results are written atomically (temporary file, then rename).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from .errors import IlcError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="ilc: intrinsic landmarks and dense correspondence between non-rigid 3D shapes.",
+)
+
+
+@app.callback()
+def _root():
+    """ilc: intrinsic landmarks and dense correspondence between non-rigid 3D shapes."""
+
+
+def _fail(message: str, code: int = 2):
+    typer.echo(f"ilc: error: {message}", err=True)
+    raise typer.Exit(code)
+
+
+@contextmanager
+def _errors():
+    """Turn every failure into one line on stderr and a non-zero exit."""
+    try:
+        yield
+    except typer.Exit:
+        raise
+    except IlcError as exc:
+        _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    except MemoryError:
+        _fail("out of memory (try a smaller mesh)", 1)
+    except KeyboardInterrupt:
+        _fail("interrupted", 130)
+    except Exception as exc:  # a bug, not bad input: still one line, traceback on request
+        if os.environ.get("ILC_DEBUG"):
+            raise
+        _fail(f"internal error: {type(exc).__name__}: {exc} (set ILC_DEBUG=1 for a traceback)", 1)
+
+
+class Progress:
+    """Stage progress on stderr (tqdm), only on a terminal and when not quiet."""
+
+    def __init__(self, stages: list[str], enabled: bool):
+        self.bar = None
+        if enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=len(stages), file=sys.stderr, leave=False, bar_format="{desc} {bar} {n}/{total}")
+
+    def stage(self, name: str):
+        if self.bar is not None:
+            self.bar.set_description_str(name)
+            self.bar.update(1)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _load(path: Path, component: str):
+    from .shape import Shape
+
+    return Shape.from_file(path, component=component)
+
+
+def _note_cleanup(shape, quiet: bool):
+    if shape.cleanup.changed and not quiet:
+        typer.echo(f"ilc: note: {shape.name}: {shape.cleanup.describe()}", err=True)
+
+
+@app.command()
+def landmarks(
+    shape_path: Path = typer.Argument(..., metavar="SHAPE", help="Mesh file (.off .obj .ply .stl)."),
+    n: int = typer.Option(5, "-n", "--n", min=1, help="Number of landmarks."),
+    seed: int = typer.Option(0, "--seed", help="Random seed; same seed, same landmarks."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Write landmark vertex indices (0-based, one per line)."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="No progress, no table."),
+    starts: int = typer.Option(10, "--starts", min=1, help="Karcher-mean starts."),
+    p: int = typer.Option(2, "--p", min=1, max=2, help="2: Karcher means, 1: geometric medians."),
+    component: str = typer.Option("largest", "--component", help="Several connected components: 'largest' keeps the largest, 'error' refuses."),
+):
+    """Ordered intrinsic landmarks of one shape (farthest points from its Karcher means)."""
+    with _errors():
+        from .io import dumps_json, write_indices
+        from .landmarks import ordered_landmarks
+
+        if output is not None and output.exists() and output.is_dir():
+            _fail(f"output is a directory: {output}")
+        prog = Progress(["reading", "landmarks"], enabled=not (quiet or json_out))
+        t0 = time.perf_counter()
+        prog.stage("reading")
+        shape = _load(shape_path, component)
+        t_read = time.perf_counter() - t0
+        prog.stage("Karcher means + landmarks")
+        t1 = time.perf_counter()
+        lm = ordered_landmarks(shape, n=n, seed=seed, n_starts=starts, p=p)
+        t_lm = time.perf_counter() - t1
+        prog.close()
+        idx = shape.input_index[lm.indices]
+        if output is not None:
+            write_indices(output, idx)
+        if json_out:
+            k = lm.karcher
+            typer.echo(
+                dumps_json(
+                    {
+                        "shape": str(shape_path),
+                        "landmarks": idx,
+                        "scores": lm.scores,
+                        "margins": lm.margins,
+                        "order_margins": lm.order_margins,
+                        "karcher_means": shape.input_index[k.vertices],
+                        "karcher_energies": k.energies,
+                        "karcher_counts": k.counts,
+                        "karcher_weights": lm.mean_weights,
+                        "n_vertices": int(len(shape.input_index) + shape.cleanup.dropped_vertices),
+                        "n_vertices_used": shape.n_vertices,
+                        "cleanup": shape.cleanup.as_dict(),
+                        "seed": seed,
+                        "seconds": t_read + t_lm,
+                        "timings": {"read": t_read, "landmarks": t_lm},
+                        "output": str(output) if output else None,
+                    }
+                )
+            )
+            return
+        _note_cleanup(shape, quiet)
+        if quiet:
+            return
+        typer.echo(f"{shape.name}: {shape.n_vertices} vertices, {len(lm.karcher)} Karcher minima, {t_lm:.2f} s")
+        typer.echo(f"{'rank':>4} {'vertex':>8} {'score':>9} {'margin':>7}")
+        for r, (v, s, m) in enumerate(zip(idx, lm.scores, lm.margins)):
+            typer.echo(f"{r:>4} {int(v):>8} {s:>9.4f} {m:>7.3f}")
+        if output is not None:
+            typer.echo(f"wrote {output}")
+
+
+def main():  # console-script entry point
+    app()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,241 @@
+"""Combinatorial mesh operations on plain arrays.
+
+Checks (manifoldness, orientation, components), and the few mesh edits ilc
+needs: keeping one connected component, midpoint subdivision (all faces or a
+subset, without T-junctions) and quadric decimation for very large meshes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+
+def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Triangle areas, shape (m,)."""
+    e1 = vertices[faces[:, 1]] - vertices[faces[:, 0]]
+    e2 = vertices[faces[:, 2]] - vertices[faces[:, 0]]
+    return 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
+
+
+def vertex_dual_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Barycentric dual areas (a third of each incident triangle), shape (n,)."""
+    a = face_areas(vertices, faces) / 3.0
+    n = len(vertices)
+    return sum(np.bincount(faces[:, i], a, minlength=n) for i in range(3))
+
+
+def unique_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Undirected edges and how many faces use each.
+
+    Returns
+    -------
+    edges : (k, 2) int64, sorted pairs
+    counts : (k,) int64
+    """
+    half = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    und = np.sort(half, axis=1)
+    edges, counts = np.unique(und, axis=0, return_counts=True)
+    return edges, counts
+
+
+def non_manifold_edges(faces: np.ndarray) -> np.ndarray:
+    """Edges shared by more than two faces, shape (k, 2)."""
+    edges, counts = unique_edges(faces)
+    return edges[counts > 2]
+
+
+def non_manifold_vertices(n_vertices: int, faces: np.ndarray) -> np.ndarray:
+    """Vertices whose incident faces form more than one fan (bow-ties).
+
+    Corners (face, vertex) around a vertex are joined when their faces share
+    an edge through that vertex; a manifold vertex has one group of corners.
+    """
+    m = len(faces)
+    corner = np.arange(3 * m).reshape(m, 3)  # corner id of (face f, local slot i)
+    # half-edge (i -> i+1) of face f touches corners (f, i) and (f, i+1)
+    rows, cols = [], []
+    a_slot = np.repeat([[0, 1, 2]], m, axis=0)
+    b_slot = (a_slot + 1) % 3
+    fa = faces[np.arange(m)[:, None], a_slot].ravel()
+    fb = faces[np.arange(m)[:, None], b_slot].ravel()
+    ca = corner[np.arange(m)[:, None], a_slot].ravel()
+    cb = corner[np.arange(m)[:, None], b_slot].ravel()
+    key = np.sort(np.stack([fa, fb], 1), axis=1)
+    # for each undirected edge, the corner at its smaller / larger endpoint
+    lo_corner = np.where(fa < fb, ca, cb)
+    hi_corner = np.where(fa < fb, cb, ca)
+    order = np.lexsort((key[:, 1], key[:, 0]))
+    key, lo_corner, hi_corner = key[order], lo_corner[order], hi_corner[order]
+    same = np.all(key[1:] == key[:-1], axis=1)
+    idx = np.nonzero(same)[0]
+    rows = np.concatenate([lo_corner[idx], hi_corner[idx]])
+    cols = np.concatenate([lo_corner[idx + 1], hi_corner[idx + 1]])
+    g = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(3 * m, 3 * m))
+    _, labels = connected_components(g, directed=False)
+    corner_vertex = faces.ravel()
+    pairs = np.unique(np.stack([corner_vertex, labels], 1), axis=0)
+    fans = np.bincount(pairs[:, 0], minlength=n_vertices)
+    return np.nonzero(fans > 1)[0]
+
+
+def inconsistently_oriented_edges(faces: np.ndarray) -> np.ndarray:
+    """Directed edges used twice in the same direction (faces flipped against a neighbour)."""
+    half = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    uniq, counts = np.unique(half, axis=0, return_counts=True)
+    return uniq[counts > 1]
+
+
+def vertex_adjacency(n_vertices: int, faces: np.ndarray) -> sp.csr_matrix:
+    """Symmetric 0/1 vertex adjacency matrix, shape (n, n)."""
+    edges, _ = unique_edges(faces)
+    data = np.ones(2 * len(edges))
+    rows = np.concatenate([edges[:, 0], edges[:, 1]])
+    cols = np.concatenate([edges[:, 1], edges[:, 0]])
+    return sp.csr_matrix((data, (rows, cols)), shape=(n_vertices, n_vertices))
+
+
+def face_components(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Connected-component label of each face (faces sharing a vertex are connected)."""
+    adj = vertex_adjacency(n_vertices, faces)
+    _, vlabel = connected_components(adj, directed=False)
+    return vlabel[faces[:, 0]]
+
+
+def submesh(vertices: np.ndarray, faces: np.ndarray, face_mask: np.ndarray):
+    """Keep the faces in ``face_mask`` and the vertices they use.
+
+    Returns
+    -------
+    vertices : (n', 3), faces : (m', 3), kept : (n',) int64
+        ``kept[i]`` is the index in the input of output vertex ``i``.
+    """
+    f = faces[face_mask]
+    kept = np.unique(f)
+    remap = np.full(len(vertices), -1, dtype=np.int64)
+    remap[kept] = np.arange(len(kept))
+    return vertices[kept], remap[f], kept
+
+
+def subdivide(vertices: np.ndarray, faces: np.ndarray, face_mask: np.ndarray | None = None):
+    """Midpoint subdivision of all faces, or of a subset, keeping the mesh conforming.
+
+    Every edge of a selected face is split at its midpoint. A face with one or
+    two split edges (on the border of the selection) is split into two or
+    three triangles, so no T-junction is created and the surface is unchanged.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float64
+    faces : (m, 3) int64
+    face_mask : (m,) bool, optional
+        Faces to subdivide (default: all).
+
+    Returns
+    -------
+    vertices : (n + k, 3) float64
+        The input vertices first, in order, then one new vertex per split edge.
+    faces : (m', 3) int64
+        Same orientation as the input.
+    """
+    faces = np.asarray(faces, dtype=np.int64)
+    m = len(faces)
+    if face_mask is None:
+        face_mask = np.ones(m, dtype=bool)
+    half = np.stack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], axis=1)  # (m,3,2)
+    und = np.sort(half, axis=2).reshape(-1, 2)
+    edges, inverse = np.unique(und, axis=0, return_inverse=True)
+    inverse = inverse.reshape(m, 3)
+    split = np.zeros(len(edges), dtype=bool)
+    split[inverse[face_mask].ravel()] = True
+    split_ids = np.nonzero(split)[0]
+    mid_index = np.full(len(edges), -1, dtype=np.int64)
+    mid_index[split_ids] = len(vertices) + np.arange(len(split_ids))
+    new_vertices = np.vstack([vertices, vertices[edges[split_ids]].mean(axis=1)])
+
+    mids = mid_index[inverse]  # (m,3): midpoint of edge (i -> i+1) or -1
+    out = []
+    nsplit = (mids >= 0).sum(axis=1)
+    # untouched faces
+    out.append(faces[nsplit == 0])
+    # fully split faces: 4 children
+    f3 = faces[nsplit == 3]
+    m3 = mids[nsplit == 3]
+    a, b, c = f3.T
+    ab, bc, ca = m3.T
+    out += [np.stack(t, 1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))]
+    # one or two split edges: rotate so the pattern starts at slot 0
+    for k in (1, 2):
+        sel = np.nonzero(nsplit == k)[0]
+        if len(sel) == 0:
+            continue
+        f = faces[sel]
+        mm = mids[sel]
+        has = mm >= 0
+        if k == 1:
+            shift = np.argmax(has, axis=1)  # the split edge goes first
+        else:
+            shift = np.argmin(has, axis=1) + 1  # the unsplit edge goes last
+        idx = (np.arange(3)[None, :] + shift[:, None]) % 3
+        f = np.take_along_axis(f, idx, 1)
+        mm = np.take_along_axis(mm, idx, 1)
+        a, b, c = f.T
+        if k == 1:
+            ab = mm[:, 0]
+            out += [np.stack(t, 1) for t in ((a, ab, c), (ab, b, c))]
+        else:
+            ab, bc = mm[:, 0], mm[:, 1]
+            out += [np.stack(t, 1) for t in ((a, ab, c), (ab, b, bc), (ab, bc, c))]
+    return new_vertices, np.concatenate(out).astype(np.int64)
+
+
+def decimate(vertices: np.ndarray, faces: np.ndarray, target_vertices: int):
+    """Quadric-error decimation to about ``target_vertices`` vertices.
+
+    Uses ``fast_simplification`` (a maintained quadric decimator). The result is
+    cleaned of unused vertices, degenerate and duplicate faces, and reduced to
+    its largest connected component.
+
+    Returns
+    -------
+    vertices : (n', 3) float64, faces : (m', 3) int64
+    """
+    import fast_simplification
+
+    n = len(vertices)
+    if target_vertices >= n:
+        return vertices.copy(), faces.copy()
+    reduction = 1.0 - target_vertices / n
+    v, f = fast_simplification.simplify(
+        vertices.astype(np.float32), faces.astype(np.int32), target_reduction=reduction
+    )
+    v = np.asarray(v, dtype=np.float64)
+    f = np.asarray(f, dtype=np.int64)
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
+    areas = face_areas(v, f)
+    f = f[areas > 1e-10 * np.median(areas)]
+    _, first = np.unique(np.sort(f, axis=1), axis=0, return_index=True)
+    f = f[np.sort(first)]
+    f = _drop_non_manifold(v, f)
+    v, f, _ = submesh(v, f, largest_component_mask(f, len(v)))
+    return v, f
+
+
+def _drop_non_manifold(v: np.ndarray, f: np.ndarray, max_rounds: int = 10) -> np.ndarray:
+    """Remove the faces at non-manifold edges and vertices (decimation leaves a few)."""
+    for _ in range(max_rounds):
+        bad_v = set(non_manifold_vertices(len(v), f).tolist())
+        for e in non_manifold_edges(f):
+            bad_v.update(e.tolist())
+        if not bad_v:
+            break
+        bad = np.isin(f, list(bad_v)).any(axis=1)
+        f = f[~bad]
+    return f
+
+
+def largest_component_mask(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    labels = face_components(faces, n_vertices)
+    counts = np.bincount(labels)
+    return labels == np.argmax(counts)

@@ -1,0 +1,124 @@
+import numpy as np
+import pytest
+
+from ilc.errors import InvalidArgumentError, InvalidShapeError
+from ilc.shape import Shape
+
+from .conftest import grid, icosphere
+
+
+def test_basic_geometry(sphere_shape):
+    s = sphere_shape
+    assert s.vertices.dtype == np.float64 and s.faces.dtype == np.int64
+    assert np.isclose(s.area, 4 * np.pi, rtol=0.02)
+    assert np.isclose(s.vertex_areas.sum(), s.area)
+    # outward normals on a sphere centred at 0
+    assert np.all(np.sum(s.vertex_normals * s.vertices, axis=1) > 0)
+    assert s.cleanup.n_components == 1 and not s.cleanup.changed
+
+
+def test_operators_are_cached(sphere_shape):
+    s = sphere_shape
+    assert s.heat_solver is s.heat_solver
+    assert s.vector_heat_solver is s.vector_heat_solver
+    assert s.laplacian is s.laplacian
+    e1 = s.eigenbasis(10)
+    e2 = s.eigenbasis(5)
+    np.testing.assert_array_equal(e1[1][:, :5], e2[1])  # sliced from the cached basis
+
+
+def test_eigenbasis_is_mass_orthonormal(sphere_shape):
+    evals, evecs = sphere_shape.eigenbasis(9)
+    _, M = sphere_shape.laplacian
+    np.testing.assert_allclose(evecs.T @ (M @ evecs), np.eye(9), atol=1e-6)
+    # sphere: eigenvalues 0, then 2 (x3), then 6 (x5) for radius 1
+    np.testing.assert_allclose(evals[1:4], 2.0, rtol=0.05)
+    np.testing.assert_allclose(evals[4:9], 6.0, rtol=0.05)
+
+
+def test_nan_coordinates():
+    v, f = icosphere(1)
+    v[5, 1] = np.nan
+    with pytest.raises(InvalidShapeError, match="NaN or infinite"):
+        Shape(v, f)
+
+
+def test_index_out_of_range():
+    v, f = icosphere(1)
+    f[3, 2] = len(v)
+    with pytest.raises(InvalidShapeError, match="out of range|refers to vertex"):
+        Shape(v, f)
+
+
+def test_no_faces_is_point_cloud():
+    v, _ = icosphere(1)
+    with pytest.raises(InvalidShapeError, match="point cloud"):
+        Shape(v, np.zeros((0, 3), int))
+
+
+def test_degenerate_faces():
+    v, f = icosphere(1)
+    f[0] = [f[0, 0], f[0, 0], f[0, 1]]
+    with pytest.raises(InvalidShapeError, match="degenerate"):
+        Shape(v, f)
+    v, f = grid(5)
+    v = np.vstack([v, v[0] + (v[1] - v[0]) * 0.5])  # a point on an edge: zero-area sliver
+    f = np.vstack([f, [0, 1, len(v) - 1]])
+    with pytest.raises(InvalidShapeError, match="degenerate"):
+        Shape(v, f)
+
+
+def test_non_manifold_edge():
+    v, f = grid(4)
+    apex = len(v)
+    v = np.vstack([v, [0.1, 0.1, 1.0]])
+    a, b = f[0][:2]
+    f = np.vstack([f, [a, b, apex], [b, a, apex]])  # third and fourth face on edge a-b
+    with pytest.raises(InvalidShapeError, match="non-manifold edges"):
+        Shape(v, f)
+
+
+def test_bowtie_vertex():
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0.0]])
+    f = np.array([[0, 1, 2], [0, 3, 4]])
+    with pytest.raises(InvalidShapeError, match="non-manifold vertices"):
+        Shape(v, f)
+
+
+def test_inconsistent_orientation():
+    v, f = icosphere(1)
+    f[0] = f[0, ::-1]
+    with pytest.raises(InvalidShapeError, match="not consistently oriented"):
+        Shape(v, f)
+
+
+def test_components_largest_by_default_and_reported():
+    v1, f1 = icosphere(2, radius=1.0)
+    v2, f2 = icosphere(1, radius=0.3)
+    v = np.vstack([v2 + 5.0, v1])  # the small one first, so indices must be remapped
+    f = np.vstack([f2, f1 + len(v2)])
+    s = Shape(v, f)
+    assert s.n_vertices == len(v1)
+    assert s.cleanup.n_components == 2
+    assert s.cleanup.dropped_vertices == len(v2)
+    np.testing.assert_array_equal(s.input_index, np.arange(len(v2), len(v)))
+    np.testing.assert_allclose(v[s.input_index], s.vertices)
+    with pytest.raises(InvalidShapeError, match="2 connected components"):
+        Shape(v, f, component="error")
+    with pytest.raises(InvalidArgumentError):
+        Shape(v, f, component="smallest")
+
+
+def test_unreferenced_vertices_dropped():
+    v, f = icosphere(1)
+    v = np.vstack([v, [[9, 9, 9]]])
+    s = Shape(v, f)
+    assert s.n_vertices == len(v) - 1 and s.cleanup.dropped_vertices == 1
+
+
+def test_check_vertex(sphere_shape):
+    assert sphere_shape.check_vertex(3) == 3
+    with pytest.raises(InvalidArgumentError):
+        sphere_shape.check_vertex(sphere_shape.n_vertices)
+    with pytest.raises(InvalidArgumentError):
+        sphere_shape.check_vertex(1.5)
