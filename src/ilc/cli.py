@@ -153,6 +153,47 @@ def landmarks(
             typer.echo(f"wrote {output}")
 
 
+@app.command()
+def demo(
+    out: Path = typer.Option(Path("ilc-demo"), "--out", help="Folder for the results."),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="Print only where the results are."),
+):
+    """Run ilc on the two shapes shipped with it (no data needed) and write the results."""
+    with _errors():
+        from .datasets import example_collection
+        from .io import dumps_json, write_indices, write_text_atomic
+        from .landmarks import ordered_landmarks
+
+        col = example_collection()
+        names = col.names()
+        out.mkdir(parents=True, exist_ok=True)
+        prog = Progress([f"landmarks {n}" for n in names], enabled=not quiet)
+        summary = {"shapes": {}}
+        for name in names:
+            prog.stage(f"landmarks {name}")
+            t = time.perf_counter()
+            shape = col.shape(name)
+            lm = ordered_landmarks(shape)
+            seconds = time.perf_counter() - t
+            write_indices(out / f"{name}.landmarks.txt", shape.input_index[lm.indices])
+            summary["shapes"][name] = {
+                "n_vertices": shape.n_vertices,
+                "landmarks": shape.input_index[lm.indices],
+                "scores": lm.scores,
+                "karcher_means": shape.input_index[lm.karcher.vertices],
+                "seconds": seconds,
+            }
+        prog.close()
+        write_text_atomic(out / "summary.json", dumps_json(summary) + "\n")
+        if not quiet:
+            for name, info in summary["shapes"].items():
+                typer.echo(
+                    f"{name}: {info['n_vertices']} vertices, landmarks {list(map(int, info['landmarks']))} "
+                    f"({info['seconds']:.2f} s)"
+                )
+        typer.echo(f"results in {out.resolve()}/")
+
+
 def main():  # console-script entry point
     app()
 

@@ -123,3 +123,8 @@ def open_collection(name_or_path: str | os.PathLike) -> Collection:
     if p.is_dir():
         return Collection(p)
     return Collection(default_data_root() / str(name_or_path))
+
+
+def example_collection() -> Collection:
+    """The two FAUST_r shapes shipped with ilc (``tr_reg_000``, ``tr_reg_001``), with ground truth."""
+    return Collection(Path(__file__).resolve().parent / "data" / "example")

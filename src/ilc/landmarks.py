@@ -120,10 +120,12 @@ def score_peaks(shape: Shape, score: np.ndarray, depth: float):
         ``score >= score[peak] - depth``.
     """
     adj = shape.adjacency
-    indptr, indices = adj.indptr, adj.indices
-    order = np.argsort(-score, kind="stable")
-    parent = np.full(shape.n_vertices, -1, dtype=np.int64)
-    birth_vertex = {}  # root -> the vertex with the highest score in its component
+    indptr, indices = adj.indptr.tolist(), adj.indices.tolist()
+    order = np.argsort(-score, kind="stable").tolist()
+    sc = score.tolist()
+    # union-find on plain lists: this loop is the hot part, numpy scalars would be 3x slower
+    parent = [-1] * shape.n_vertices
+    top_of = {}  # root -> highest vertex of its component
     persistence = {}
 
     def find(x):
@@ -136,21 +138,23 @@ def score_peaks(shape: Shape, score: np.ndarray, depth: float):
 
     for v in order:
         parent[v] = v
-        birth_vertex[v] = v
+        top_of[v] = v
+        rv = v
         for u in indices[indptr[v] : indptr[v + 1]]:
             if parent[u] < 0:
                 continue
-            ru, rv = find(u), find(v)
+            ru = find(u)
             if ru == rv:
                 continue
-            bu, bv = birth_vertex[ru], birth_vertex[rv]
+            bu, bv = top_of[ru], top_of[rv]
             # the component with the lower peak dies here
-            hi, lo = (ru, rv) if score[bu] >= score[bv] else (rv, ru)
-            dying = birth_vertex[lo]
+            hi, lo = (ru, rv) if sc[bu] >= sc[bv] else (rv, ru)
+            dying = top_of[lo]
             if dying != v:
-                persistence[dying] = score[dying] - score[v]
+                persistence[dying] = sc[dying] - sc[v]
             parent[lo] = hi
-    top = birth_vertex[find(order[0])]
+            rv = hi
+    top = top_of[find(order[0])]
     persistence[top] = np.inf
     peaks = np.asarray([p for p in order if persistence.get(p, -1.0) >= depth], dtype=np.int64)
 

@@ -35,9 +35,10 @@ def unique_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     counts : (k,) int64
     """
     half = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    und = np.sort(half, axis=1)
-    edges, counts = np.unique(und, axis=0, return_counts=True)
-    return edges, counts
+    lo, hi = half.min(axis=1), half.max(axis=1)
+    base = np.int64(hi.max()) + 1 if len(hi) else np.int64(1)
+    keys, counts = np.unique(lo * base + hi, return_counts=True)  # 1-D unique: ~5x faster than axis=0
+    return np.stack([keys // base, keys % base], axis=1), counts
 
 
 def non_manifold_edges(faces: np.ndarray) -> np.ndarray:
@@ -83,8 +84,10 @@ def non_manifold_vertices(n_vertices: int, faces: np.ndarray) -> np.ndarray:
 def inconsistently_oriented_edges(faces: np.ndarray) -> np.ndarray:
     """Directed edges used twice in the same direction (faces flipped against a neighbour)."""
     half = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    uniq, counts = np.unique(half, axis=0, return_counts=True)
-    return uniq[counts > 1]
+    base = np.int64(half.max()) + 1
+    keys, counts = np.unique(half[:, 0] * base + half[:, 1], return_counts=True)
+    dup = keys[counts > 1]
+    return np.stack([dup // base, dup % base], axis=1)
 
 
 def vertex_adjacency(n_vertices: int, faces: np.ndarray) -> sp.csr_matrix:
