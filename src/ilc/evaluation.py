@@ -116,3 +116,80 @@ def _pairwise_geodesic(shape: Shape, x: np.ndarray, y: np.ndarray) -> np.ndarray
         d = geodesic_distance(shape, int(y[group[0]]))
         out[group] = d[x[group]]
     return out
+
+
+def default_cache_dir():
+    """Where derived evaluation data is cached: ``$ILC_CACHE`` or ``~/.cache/ilc``."""
+    import os
+    from pathlib import Path
+
+    return Path(os.environ.get("ILC_CACHE", Path.home() / ".cache" / "ilc"))
+
+
+class GroundTruthDistances:
+    """Geodesic distances from every ground-truth point of a shape to all its vertices, cached.
+
+    Evaluating a map needs d_B(T(A.vts[k]), B.vts[k]) for 5000 k: one heat solve per
+    distinct ground-truth vertex (about 5 s per 5k shape). They are computed once per
+    shape and kept on disk as float16 (about 50 MB per shape; 1e-3 relative precision,
+    well below the errors measured), so that many maps onto the same shape cost nothing.
+
+    Parameters
+    ----------
+    shape : Shape
+    vts : (k,) int
+        The shape's ground-truth points.
+    key : str
+        Cache file name (e.g. "FAUST_r-tr_reg_001").
+    cache_dir : path, optional
+    """
+
+    def __init__(self, shape: Shape, vts: np.ndarray, key: str, cache_dir=None):
+        from pathlib import Path
+
+        self.shape = shape
+        self.vts = np.asarray(vts, dtype=np.int64)
+        self.unique, self.row_of = np.unique(self.vts, return_inverse=True)
+        cache_dir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        path = cache_dir / f"gtdist-{key}-{shape.n_vertices}-{len(self.unique)}.npy"
+        if path.exists():
+            self.table = np.load(path, mmap_mode="r")
+        else:
+            table = np.empty((len(self.unique), shape.n_vertices), dtype=np.float16)
+            for i, v in enumerate(self.unique):
+                table[i] = geodesic_distance(shape, int(v))
+            tmp = path.with_suffix(f".tmp{np.random.randint(1 << 30)}.npy")
+            np.save(tmp, table)
+            import os
+
+            os.replace(tmp, path)
+            self.table = table
+
+    def errors(self, predicted: np.ndarray) -> np.ndarray:
+        """Geodesic distance / sqrt(area) from ``predicted[k]`` to ground-truth point k, shape (k,)."""
+        pred = np.asarray(predicted, dtype=np.int64)
+        return self.table[self.row_of, pred].astype(np.float64) / self.shape.sqrt_area
+
+
+def is_flipped(point_map: np.ndarray, vts_a: np.ndarray, sym_vts_b: np.ndarray, gt_b: "GroundTruthDistances") -> bool:
+    """Whether a map A -> B is closer to the left-right mirrored ground truth than to the true one.
+
+    Compared on the ground-truth points whose mirrored partner is itself a
+    ground-truth point of B (85-96 % of them on FAUST_r / TOSCA_r), where the
+    cached distances give both errors.
+    """
+    pred = np.asarray(point_map)[vts_a]
+    pos = np.searchsorted(gt_b.unique, sym_vts_b)
+    pos = np.minimum(pos, len(gt_b.unique) - 1)
+    ok = gt_b.unique[pos] == sym_vts_b
+    if not ok.any():
+        return False
+    err = gt_b.table[gt_b.row_of[ok], pred[ok]].astype(np.float64).mean()
+    err_sym = gt_b.table[pos[ok], pred[ok]].astype(np.float64).mean()
+    return bool(err_sym < err)
+
+
+def map_error(point_map: np.ndarray, vts_a: np.ndarray, gt_b: "GroundTruthDistances") -> float:
+    """Mean geodesic error of a map A -> B over the ground-truth points, / sqrt(area of B)."""
+    return float(gt_b.errors(np.asarray(point_map)[vts_a]).mean())

@@ -28,6 +28,8 @@ def laplacian_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, seed: int = 0):
     v0 = np.random.default_rng(seed).standard_normal(n)
     # shift-invert around a small negative sigma: L - sigma M is positive definite
     sigma = -1e-8 * abs(L.diagonal()).mean()
+    # ARPACK's default subspace (2k + 1) is kept: a smaller one (1.5 k) is ~25 % faster at
+    # k = 100 but skipped eigenvalues of multiplicity 5 on an icosphere (measured)
     evals, evecs = sla.eigsh(L, k=k, M=M, sigma=sigma, which="LM", v0=v0)
     order = np.argsort(evals)
     evals, evecs = evals[order], evecs[:, order]

@@ -1,0 +1,236 @@
+"""Dense-map accuracy over the full test lists: ilc's pipelines against pyFM, with and without landmarks.
+
+For every test pair (A -> B) it records, per method:
+
+- ``pyfm``: pyFM 1.3.1's standard pipeline, WKS, 20x20 functional map with the
+  orientation term, ZoomOut 20 -> 100 (no landmarks);
+- ``ilc-<refine>-<landmarks>``: ilc with refinement ZoomOut (20... -> 100) or ICP,
+  and landmarks "none", "rank" (landmark i with landmark i, the paper's use) or
+  "auto" (matching + verification);
+
+the mean geodesic error (x100, over the 5000 ground-truth points, / sqrt(area of B)),
+whether the map is a left-right flip, the landmark pairs returned and whether they
+are right (0.05 and 0.1 sqrt(area)), and whether the verification energy chose the
+hypothesis whose map was best.
+
+Usage::
+
+    OMP_NUM_THREADS=1 python benchmarks/correspondence.py --collection FAUST_r \\
+        [--every 1] [--workers 2] [--no-pyfm] [--out benchmarks/results/faust.jsonl]
+    python benchmarks/correspondence.py --report benchmarks/results/faust.jsonl
+
+Results are appended one JSON line per pair (resumable); ``--report`` prints the table.
+Ground-truth distances are cached per shape in ``$ILC_CACHE`` (see ilc.evaluation).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+LANDMARK_MODES = ("none", "rank", "auto")
+REFINES = ("zoomout", "icp")
+
+
+def _pyfm_mesh(col, name, cache):
+    from pyFM.mesh import TriMesh
+
+    if name not in cache:
+        s = col.shape(name)
+        mesh = TriMesh(np.asarray(s.vertices), np.asarray(s.faces))
+        mesh.process(k=200, intrinsic=False, verbose=False)
+        cache.clear() if len(cache) > 40 else None
+        cache[name] = mesh
+    return cache[name]
+
+
+def run_pyfm(mesh_target, mesh_source, landmarks=None):
+    """pyFM's standard pipeline; returns the source -> target point map."""
+    from pyFM.functional import FunctionalMapping
+
+    model = FunctionalMapping(mesh_target, mesh_source)  # pyFM's p2p_21 then maps source -> target
+    kw = {} if landmarks is None else {"landmarks": np.asarray(landmarks)}
+    model.preprocess(n_descr=100, descr_type="WKS", subsample_step=5, k_process=200, verbose=False, **kw)
+    model.fit(K=(20, 20), w_descr=1.0, w_lap=1e-3, w_dcomm=1.0, w_orient=1.0, verbose=False)
+    fm = model.zoomout_refine(nit=16, step=5, verbose=False)
+    return np.asarray(model.get_p2p(fm), dtype=np.int64)
+
+
+def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict):
+    from ilc.evaluation import GroundTruthDistances, is_flipped, landmark_pair_correct, map_error
+    from ilc.pipeline import PipelineConfig, refine_map, select_hypothesis
+
+    sa, sb = col.shape(a), col.shape(b)
+    vts_a, vts_b = col.correspondence(a), col.correspondence(b)
+    sym_b = col.correspondence(b, symmetric=True) if col.has_symmetry(b) else None
+    gt = GroundTruthDistances(sb, vts_b, f"{col.name}-{b}")
+    rec = {"pair": [a, b], "methods": {}}
+
+    def record(key, p2p, seconds, extra=None):
+        rec["methods"][key] = {
+            "error": 100 * map_error(p2p, vts_a, gt),
+            "flipped": bool(is_flipped(p2p, vts_a, sym_b, gt)) if sym_b is not None else None,
+            "seconds": seconds,
+            **(extra or {}),
+        }
+
+    cfg = PipelineConfig()
+    for mode in LANDMARK_MODES:
+        t0 = time.perf_counter()
+        sel = select_hypothesis(sa, sb, mode, 0, cfg)
+        t_sel = time.perf_counter() - t0
+        extra = {"hypothesis": sel.name}
+        if mode == "auto":
+            errs = [100 * map_error(m, vts_a, gt) for m in sel.maps]
+            extra["hypothesis_errors"] = errs
+            extra["hypothesis_energies"] = [h["energy"] for h in sel.hypotheses]
+            extra["hypothesis_names"] = [h["name"] for h in sel.hypotheses]
+            extra["picked_best"] = bool(np.argmin(extra["hypothesis_energies"]) == np.argmin(errs))
+            hyp_pairs = [np.asarray(h["pairs"]) for h in sel.hypotheses if h["pairs"] is not None]
+            if len(hyp_pairs):  # the matcher's own best assignment
+                ok05 = landmark_pair_correct(sa, sb, hyp_pairs[0], vts_a, vts_b, 0.05)
+                ok10 = landmark_pair_correct(sa, sb, hyp_pairs[0], vts_a, vts_b, 0.1)
+                extra["matcher_pairs"] = int(len(ok05))
+                extra["matcher_right05"] = int(ok05.sum())
+                extra["matcher_right10"] = int(ok10.sum())
+        if mode == "rank" and sel.pairs is not None:
+            ok10 = landmark_pair_correct(sa, sb, sel.pairs, vts_a, vts_b, 0.1)
+            extra["rank_right10"] = int(ok10.sum())
+            extra["rank_pairs"] = int(len(ok10))
+        for refine in REFINES:
+            t1 = time.perf_counter()
+            corr = refine_map(sa, sb, sel, refine, 0, cfg)
+            dt = t_sel + time.perf_counter() - t1
+            ex = dict(extra)
+            if mode == "auto" and refine == "zoomout" and len(corr.landmark_pairs):
+                ok05 = landmark_pair_correct(sa, sb, corr.landmark_pairs, vts_a, vts_b, 0.05)
+                ok10 = landmark_pair_correct(sa, sb, corr.landmark_pairs, vts_a, vts_b, 0.1)
+                ex.update(pairs=int(len(ok05)), right05=int(ok05.sum()), right10=int(ok10.sum()))
+            record(f"ilc-{refine}-{mode}", corr.point_map, dt, ex)
+    if pyfm:
+        t0 = time.perf_counter()
+        mt, ms = _pyfm_mesh(col, b, pyfm_cache), _pyfm_mesh(col, a, pyfm_cache)
+        t_proc = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        p2p = run_pyfm(mt, ms)
+        record("pyfm", p2p, time.perf_counter() - t0, {"process_seconds": t_proc})
+    return rec
+
+
+def worker(args, pairs, out_path):
+    from ilc.datasets import open_collection
+
+    col = open_collection(args.collection)
+    cache: dict = {}
+    for a, b in pairs:
+        rec = evaluate_pair(col, a, b, not args.no_pyfm, cache)
+        with open(out_path, "a") as fh:
+            fh.write(json.dumps(rec) + "\n")
+        print(a, b, {k: round(v["error"], 2) for k, v in rec["methods"].items()}, flush=True)
+
+
+def report(paths):
+    recs = []
+    for p in paths:
+        for line in Path(p).read_text().splitlines():
+            if line.strip():
+                recs.append(json.loads(line))
+    if not recs:
+        print("no results")
+        return
+    keys = sorted({k for r in recs for k in r["methods"]}, key=lambda k: (k != "pyfm", k))
+    print(f"{len(recs)} pairs")
+    print(f"{'method':<24}{'error x100':>11}{'median':>8}{'flips':>7}{'seconds':>9}")
+    base = {}
+    for k in keys:
+        rows = [r["methods"][k] for r in recs if k in r["methods"]]
+        err = np.array([x["error"] for x in rows])
+        flips = np.mean([bool(x["flipped"]) for x in rows])
+        secs = np.mean([x["seconds"] for x in rows])
+        base[k] = {tuple(r["pair"]): r["methods"][k]["error"] for r in recs if k in r["methods"]}
+        print(f"{k:<24}{err.mean():>11.2f}{np.median(err):>8.2f}{flips:>7.3f}{secs:>9.2f}")
+    for refine in REFINES:
+        none = base.get(f"ilc-{refine}-none", {})
+        for mode in ("rank", "auto"):
+            other = base.get(f"ilc-{refine}-{mode}", {})
+            common = [p for p in other if p in none]
+            if common:
+                worse = np.mean([other[p] - none[p] > 0.5 for p in common])
+                print(f"landmarks ({mode}) make ilc-{refine} worse by > 0.5: {100 * worse:.1f} % of pairs")
+    auto = [r["methods"]["ilc-zoomout-auto"] for r in recs if "ilc-zoomout-auto" in r["methods"]]
+    if auto:
+        n = sum(x.get("pairs", 0) for x in auto)
+        if n:
+            print(f"returned landmark pairs right: {sum(x['right05'] for x in auto) / n:.3f} at 0.05, "
+                  f"{sum(x['right10'] for x in auto) / n:.3f} at 0.1 sqrt(area) ({n} pairs)")
+        m = sum(x.get("matcher_pairs", 0) for x in auto)
+        if m:
+            print(f"matcher's best assignment right: {sum(x['matcher_right05'] for x in auto) / m:.3f} at 0.05, "
+                  f"{sum(x['matcher_right10'] for x in auto) / m:.3f} at 0.1 ({m} pairs)")
+        picked = np.mean([x["picked_best"] for x in auto if "picked_best" in x])
+        regret = np.mean([x["hypothesis_errors"][int(np.argmin(x["hypothesis_energies"]))] - min(x["hypothesis_errors"])
+                          for x in auto if "hypothesis_errors" in x])
+        print(f"verification picked the best hypothesis in {100 * picked:.1f} % of pairs (mean regret {regret:.2f})")
+    rank = [r["methods"]["ilc-zoomout-rank"] for r in recs if "ilc-zoomout-rank" in r["methods"]]
+    n = sum(x.get("rank_pairs", 0) for x in rank)
+    if n:
+        print(f"rank-order pairs right at 0.1: {sum(x['rank_right10'] for x in rank) / n:.3f}")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--collection", default="FAUST_r")
+    ap.add_argument("--every", type=int, default=1, help="every k-th pair of the test list")
+    ap.add_argument("--limit", type=int, default=None)
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--no-pyfm", action="store_true")
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--report", nargs="*", default=None)
+    args = ap.parse_args()
+    if args.report is not None:
+        report(args.report)
+        return
+    from ilc.datasets import open_collection
+
+    col = open_collection(args.collection)
+    pairs = col.pairs()[:: args.every][: args.limit]
+    out = Path(args.out or f"benchmarks/results/{args.collection}.jsonl")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    done = set()
+    for i in range(max(args.workers, 1)):
+        p = out.with_suffix(f".w{i}.jsonl") if args.workers > 1 else out
+        if p.exists():
+            done |= {tuple(json.loads(line)["pair"]) for line in p.read_text().splitlines() if line.strip()}
+    todo = [p for p in pairs if tuple(p) not in done]
+    print(f"{len(todo)} pairs to run ({len(done)} done)", flush=True)
+    if args.workers <= 1:
+        worker(args, todo, out)
+    else:
+        import multiprocessing as mp
+
+        # pairs of the same target go to the same worker (ground truth and spectra are reused)
+        by_target: dict = {}
+        for p in todo:
+            by_target.setdefault(p[1], []).append(p)
+        groups = [[] for _ in range(args.workers)]
+        for i, (_, ps) in enumerate(sorted(by_target.items(), key=lambda kv: -len(kv[1]))):
+            min(groups, key=len).extend(ps)
+        procs = [mp.Process(target=worker, args=(args, g, out.with_suffix(f".w{i}.jsonl"))) for i, g in enumerate(groups)]
+        for pr in procs:
+            pr.start()
+        for pr in procs:
+            pr.join()
+    files = [out] if args.workers <= 1 else [out.with_suffix(f".w{i}.jsonl") for i in range(args.workers)]
+    report([f for f in files if Path(f).exists()])
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,294 @@
+"""Landmark matching between two shapes: partial assignments scored by intrinsic cues.
+
+The paper pairs landmark i of A with landmark i of B; that is right for all five
+landmarks in 2-5 % of FAUST pairs (our measurement). Here every injective
+assignment of 3..``max_pairs`` candidates of A to candidates of B is scored by
+
+- ``o``, orientation: at each matched landmark, the directions (log map angles)
+  towards the other matched landmarks must agree up to one rotation. A
+  reflection negates the angles and no rotation absorbs it, so a mirrored
+  assignment scores badly (pairwise distances cannot tell it apart);
+- ``c``, descriptors: heat kernel signatures of the two points (unit-area scale);
+- ``g``, geodesic distortion: pairwise distances among the matched landmarks;
+- ``s``, landmark score: distance to the Karcher means, relative to sqrt(area).
+
+The matcher proposes; the dense-map verification in :mod:`ilc.pipeline`
+disposes (it compares the maps each hypothesis leads to, and "no landmarks").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from itertools import combinations, permutations
+
+import numpy as np
+
+from .errors import InvalidArgumentError
+from .geodesics import geodesic_distance, log_map
+from .landmarks import ordered_landmarks
+from .shape import Shape
+
+# unit-area HKS times: from a few cm to the scale of a limb on a 1 m^2 body
+HKS_TIMES = np.geomspace(2e-3, 2e-1, 8)
+
+
+@dataclass
+class LandmarkCandidates:
+    """Candidate landmarks of one shape and the intrinsic quantities matching needs.
+
+    Attributes
+    ----------
+    indices : (c,) int64
+        Candidate vertices, in landmark order.
+    scores : (c,) float64
+        Distance-to-means score / sqrt(area).
+    geodesic : (c, c) float64
+        Pairwise geodesic distances / sqrt(area).
+    angles : (c, c) float64
+        ``angles[i, j]``: direction of candidate j in the log map at candidate i (radians).
+    hks : (c, t) float64
+        Log heat kernel signature at unit area, ``HKS_TIMES``.
+    """
+
+    indices: np.ndarray
+    scores: np.ndarray
+    geodesic: np.ndarray
+    angles: np.ndarray
+    hks: np.ndarray
+
+
+def unit_area_hks(shape: Shape, vertices: np.ndarray, times=HKS_TIMES, k: int = 60) -> np.ndarray:
+    """log HKS at some vertices, computed as if the shape had unit area (scale invariant).
+
+    Returns
+    -------
+    (len(vertices), len(times)) float64
+    """
+    from .spectral.descriptors import hks
+
+    evals, evecs = shape.eigenbasis(min(k, shape.n_vertices - 2))
+    area = shape.area
+    # rescaling to unit area multiplies eigenvalues by the area and eigenvectors by sqrt(area)
+    h = hks(evals * area, evecs[vertices] * np.sqrt(area), np.asarray(times))
+    return np.log(np.maximum(h, 1e-12))
+
+
+def landmark_candidates(shape: Shape, n: int = 7, seed: int = 0, indices=None) -> LandmarkCandidates:
+    """Compute the candidate set of one shape (its first ``n`` ordered landmarks by default).
+
+    Parameters
+    ----------
+    n : int
+        Number of candidates; more than the 5 landmarks, so that a point found on
+        one shape but ranked 6th on the other still has a partner.
+    indices : (c,) int, optional
+        Use these vertices instead of detecting landmarks.
+    """
+    if indices is None:
+        # cached on the shape: a benchmark matches each shape against several others
+        cache = shape.__dict__.setdefault("_candidates", {})
+        if (n, seed) not in cache:
+            lm = ordered_landmarks(shape, n=n, seed=seed)
+            cache[(n, seed)] = _candidates(shape, lm.indices, lm.scores / shape.sqrt_area)
+        return cache[(n, seed)]
+    idx = np.asarray([shape.check_vertex(v, "landmark") for v in np.ravel(indices)], dtype=np.int64)
+    return _candidates(shape, idx, np.full(len(idx), np.nan))
+
+
+def _candidates(shape: Shape, idx: np.ndarray, scores: np.ndarray) -> LandmarkCandidates:
+    c = len(idx)
+    geo = np.zeros((c, c))
+    ang = np.zeros((c, c))
+    for i, v in enumerate(idx):
+        geo[i] = geodesic_distance(shape, int(v))[idx] / shape.sqrt_area
+        lg = log_map(shape, int(v))[idx]
+        ang[i] = np.arctan2(lg[:, 1], lg[:, 0])
+    geo = 0.5 * (geo + geo.T)
+    return LandmarkCandidates(idx, scores, geo, ang, unit_area_hks(shape, idx))
+
+
+@dataclass
+class MatchHypothesis:
+    """One assignment of candidates of A to candidates of B.
+
+    Attributes
+    ----------
+    pairs : (p, 2) int64
+        Vertex pairs (vertex of A, vertex of B).
+    slots : (p, 2) int64
+        The same as positions in the two candidate lists.
+    cost : float
+        Weighted cue cost (lower is better).
+    cues : dict
+        The separate cue values (``orientation``, ``descriptor``, ``geodesic``, ``score``).
+    """
+
+    pairs: np.ndarray
+    slots: np.ndarray
+    cost: float
+    cues: dict = field(default_factory=dict)
+
+    def mirrored_cost(self) -> float:
+        return float(self.cues.get("orientation_mirror", np.nan))
+
+
+DEFAULT_WEIGHTS = {"orientation": 1.0, "descriptor": 1.5, "geodesic": 2.0, "score": 2.0, "size": 0.05}
+
+
+def _assignments(na: int, nb: int, p: int):
+    """All injective assignments of p of A's slots to p of B's slots, shape (h, p, 2)."""
+    rows = []
+    for sa in combinations(range(na), p):
+        for sb in permutations(range(nb), p):
+            rows.append(np.stack([sa, sb], axis=1))
+    return np.asarray(rows, dtype=np.int64).reshape(-1, p, 2)
+
+
+def _orientation_cost(theta_a: np.ndarray, theta_b: np.ndarray, sign: float = 1.0) -> np.ndarray:
+    """Mean circular misfit of directions after the best rotation at each landmark.
+
+    theta_a, theta_b : (h, p, p) angles of landmark j seen from landmark i.
+    Returns (h,) in [0, 1]: 0 when, at every landmark, the directions agree up to a rotation.
+    """
+    p = theta_a.shape[1]
+    diff = np.exp(1j * (theta_b - sign * theta_a))
+    off = ~np.eye(p, dtype=bool)
+    mean_rot = np.abs((diff * off).sum(axis=2)) / (p - 1)
+    return 1.0 - mean_rot.mean(axis=1)
+
+
+def score_assignments(ca: LandmarkCandidates, cb: LandmarkCandidates, slots: np.ndarray, weights=None):
+    """Cue costs of many assignments of the same size.
+
+    Parameters
+    ----------
+    slots : (h, p, 2) int
+        Candidate positions (A, B) of each pair of each assignment.
+
+    Returns
+    -------
+    cost : (h,) float64
+    cues : dict of (h,) float64
+    """
+    w = dict(DEFAULT_WEIGHTS, **(weights or {}))
+    ia, ib = slots[..., 0], slots[..., 1]
+    p = slots.shape[1]
+    ta = ca.angles[ia[:, :, None], ia[:, None, :]]
+    tb = cb.angles[ib[:, :, None], ib[:, None, :]]
+    o = _orientation_cost(ta, tb)
+    o_mirror = _orientation_cost(ta, tb, sign=-1.0)
+    ga = ca.geodesic[ia[:, :, None], ia[:, None, :]]
+    gb = cb.geodesic[ib[:, :, None], ib[:, None, :]]
+    g = np.abs(ga - gb).sum(axis=(1, 2)) / (p * (p - 1))
+    c = np.linalg.norm(ca.hks[ia] - cb.hks[ib], axis=2).mean(axis=1) / np.sqrt(ca.hks.shape[1])
+    if np.all(np.isfinite(ca.scores)) and np.all(np.isfinite(cb.scores)):
+        s = np.abs(ca.scores[ia] - cb.scores[ib]).mean(axis=1)
+    else:
+        s = np.zeros(len(slots))
+    cost = w["orientation"] * o + w["descriptor"] * c + w["geodesic"] * g + w["score"] * s - w["size"] * p
+    return cost, {"orientation": o, "orientation_mirror": o_mirror, "descriptor": c, "geodesic": g, "score": s}
+
+
+def match_candidates(
+    ca: LandmarkCandidates,
+    cb: LandmarkCandidates,
+    min_pairs: int = 3,
+    max_pairs: int = 5,
+    top: int = 10,
+    weights=None,
+) -> list[MatchHypothesis]:
+    """Best partial assignments between two candidate sets, lowest cost first.
+
+    Hypotheses that are sub-assignments of a better one are dropped, so the
+    list holds alternatives rather than variations of the winner.
+    """
+    na, nb = len(ca.indices), len(cb.indices)
+    if min(na, nb) < min_pairs:
+        return []
+    found = []
+    for p in range(min_pairs, min(max_pairs, na, nb) + 1):
+        slots = _assignments(na, nb, p)
+        cost, cues = score_assignments(ca, cb, slots, weights)
+        keep = np.argsort(cost)[: 50 * top]
+        for h in keep:
+            found.append((float(cost[h]), slots[h], {k: float(v[h]) for k, v in cues.items()}))
+    found.sort(key=lambda t: t[0])
+    out: list[MatchHypothesis] = []
+    for cost, sl, cues in found:
+        pair_set = {tuple(x) for x in sl}
+        if any(pair_set <= {tuple(x) for x in h.slots} or {tuple(x) for x in h.slots} <= pair_set for h in out):
+            continue
+        pairs = np.stack([ca.indices[sl[:, 0]], cb.indices[sl[:, 1]]], axis=1)
+        out.append(MatchHypothesis(pairs=pairs, slots=sl, cost=cost, cues=cues))
+        if len(out) == top:
+            break
+    return out
+
+
+@dataclass
+class LandmarkMatch:
+    """Result of :func:`match_landmarks`.
+
+    Attributes
+    ----------
+    pairs : (p, 2) int64
+        (vertex of A, vertex of B), best hypothesis.
+    pair_confidence : (p,) float64
+        Per pair, in [0, 1]: how much better the best hypothesis is than the best
+        one that does not contain this pair.
+    confidence : float
+        Overall, in [0, 1]: margin of the best hypothesis over the runner-up.
+    hypotheses : list of MatchHypothesis
+        Alternatives, best first.
+    candidates : (LandmarkCandidates, LandmarkCandidates)
+    """
+
+    pairs: np.ndarray
+    pair_confidence: np.ndarray
+    confidence: float
+    hypotheses: list
+    candidates: tuple
+
+
+def _confidence(gap: float, scale: float = 0.05) -> float:
+    return float(1.0 - np.exp(-max(gap, 0.0) / scale))
+
+
+def match_landmarks(
+    shape_a: Shape,
+    shape_b: Shape,
+    n_candidates: int = 7,
+    min_pairs: int = 3,
+    max_pairs: int = 5,
+    seed: int = 0,
+    weights=None,
+    top: int = 10,
+) -> LandmarkMatch:
+    """Match landmarks of two shapes (partial assignment of candidate sets).
+
+    Parameters
+    ----------
+    shape_a, shape_b : Shape
+    n_candidates : int
+        Candidates detected on each shape (ordered landmarks).
+    min_pairs, max_pairs : int
+        Sizes of the assignments considered.
+
+    Returns
+    -------
+    LandmarkMatch
+    """
+    if min_pairs < 3:
+        raise InvalidArgumentError("at least 3 pairs are needed for the orientation cue")
+    ca = landmark_candidates(shape_a, n=n_candidates, seed=seed)
+    cb = landmark_candidates(shape_b, n=n_candidates, seed=seed)
+    hyps = match_candidates(ca, cb, min_pairs, max_pairs, top=top, weights=weights)
+    if not hyps:
+        return LandmarkMatch(np.zeros((0, 2), np.int64), np.zeros(0), 0.0, [], (ca, cb))
+    best = hyps[0]
+    runner = hyps[1].cost if len(hyps) > 1 else best.cost + 1.0
+    conf = []
+    for pair in best.slots:
+        without = [h.cost for h in hyps[1:] if not any((s == pair).all() for s in h.slots)]
+        conf.append(_confidence((min(without) if without else best.cost + 1.0) - best.cost))
+    return LandmarkMatch(best.pairs, np.asarray(conf), _confidence(runner - best.cost), hyps, (ca, cb))

@@ -1,0 +1,409 @@
+"""Dense correspondence between two shapes: ``correspond(source, target) -> Correspondence``.
+
+The steps, each timed in ``Correspondence.timings``:
+
+1. Spectra: Laplace-Beltrami eigenbases (robust Laplacian), WKS descriptors.
+2. Landmark hypotheses: "none" (WKS only) and, with ``landmarks="auto"``, the
+   best few assignments of :func:`ilc.matching.match_landmarks`; or the pairs
+   the user gives.
+3. For every hypothesis a cheap dense map: functional map (Eq. 1: WKS + heat
+   kernel maps at the landmarks, Laplacian commutativity, orientation term),
+   then a sampled ZoomOut to a medium basis.
+4. Verification without ground truth (:mod:`ilc.verify`): geodesic distortion
+   on sample pairs + the share of triangles turned over. The hypothesis with
+   the lowest energy wins, so a wrong landmark set only wins if it also looks
+   like a better map; "no landmarks" is always a candidate.
+5. Refinement of the winner (``method``): ZoomOut, fast ZoomOut, ICP, none, or
+   direct heat-kernel-map matching (Eq. 8).
+6. Landmark pairs reported: each source landmark and its image under the final
+   map, with a confidence (agreement with a detected target landmark).
+
+Internally the target is pyFM's "shape 1" and the source "shape 2", so the
+pull-back point map ``p2p_21`` of :mod:`ilc.spectral` is the source -> target map.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InvalidArgumentError
+from .shape import Shape
+
+METHODS = ("zoomout", "fast_zoomout", "icp", "fmap", "hkm")
+
+
+@dataclass
+class PipelineConfig:
+    """Parameters of :func:`correspond` (defaults: the benchmarked pipeline)."""
+
+    k_init: int = 30
+    k_verify: int = 50
+    k_final: int = 100
+    zoomout_step: int = 5
+    verify_samples: int = 1000
+    n_wks: int = 100
+    wks_stride: int = 5
+    hkm_factors: tuple = (0.01, 0.03, 0.1)
+    landmark_weight: float = 10.0
+    w_lap: float = 1e-3
+    w_orient: float = 1.0
+    w_dcomm: float = 0.0
+    n_hypotheses: int = 3
+    n_candidates: int = 7
+    probe_samples: int = 16
+    flip_weight: float = 0.5
+    relocate_landmarks: bool = True
+
+
+@dataclass
+class Correspondence:
+    """A dense map from a source shape to a target shape.
+
+    Attributes
+    ----------
+    point_map : (n_source,) int64
+        Target vertex of each source vertex.
+    fmap : (k_source, k_target) float64
+        Functional map taking target functions (coefficients in the target's
+        first k eigenfunctions) to source functions: ``f_target o T`` has
+        coefficients ``fmap @ a`` where ``f_target = Phi_target a``.
+    landmark_pairs : (p, 2) int64
+        (source vertex, target vertex): the source landmarks and their images.
+    pair_confidence : (p,) float64
+    confidence : float
+        Confidence of the chosen hypothesis (energy margin over the runner-up).
+    hypothesis : str
+        "none", "landmarks-0", ... or "given".
+    energy : dict
+        Verification energy of the chosen hypothesis (``energy``, ``distortion``, ``flipped``).
+    hypotheses : list of dict
+        Every hypothesis with its pairs and energy.
+    method : str
+    timings : dict of float, seconds per stage
+    """
+
+    point_map: np.ndarray
+    fmap: np.ndarray
+    landmark_pairs: np.ndarray
+    pair_confidence: np.ndarray
+    confidence: float
+    hypothesis: str
+    energy: dict
+    hypotheses: list = field(default_factory=list)
+    method: str = "zoomout"
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def seconds(self) -> float:
+        return float(sum(self.timings.values()))
+
+
+class _Timer:
+    def __init__(self):
+        self.t = {}
+
+    def __call__(self, name):
+        timer = self
+
+        class _Ctx:
+            def __enter__(self):
+                self.t0 = time.perf_counter()
+
+            def __exit__(self, *a):
+                timer.t[name] = timer.t.get(name, 0.0) + time.perf_counter() - self.t0
+
+        return _Ctx()
+
+
+@dataclass
+class _Spectrum:
+    evals: np.ndarray
+    evecs: np.ndarray
+    mass: np.ndarray
+    wks: np.ndarray
+
+
+def _spectrum(shape: Shape, cfg: PipelineConfig) -> _Spectrum:
+    from .spectral.descriptors import normalize_descriptors, wks
+
+    evals, evecs = shape.eigenbasis(cfg.k_final)
+    _, M = shape.laplacian
+    mass = np.asarray(M.diagonal()).ravel()
+    desc = wks(evals, evecs, cfg.n_wks)[:, :: cfg.wks_stride]
+    return _Spectrum(evals, evecs, mass, normalize_descriptors(desc, M))
+
+
+def _hkm(spec: _Spectrum, vertices: np.ndarray, cfg: PipelineConfig) -> np.ndarray:
+    from .spectral.descriptors import heat_kernel_maps, normalize_descriptors, relative_times
+
+    times = relative_times(spec.evals, cfg.hkm_factors)
+    d = heat_kernel_maps(spec.evals, spec.evecs, vertices, times)
+    return normalize_descriptors(d, spec.mass)
+
+
+def _init_fmap(target, source, st, ss, pairs, cfg: PipelineConfig, orient_cache: dict) -> np.ndarray:
+    """Functional map (k_init) from WKS, plus heat kernel maps at ``pairs`` (source, target)."""
+    from .spectral.fmap import fit_functional_map
+    from .spectral.operators import spectral_orientation_operators
+
+    k = cfg.k_init
+    d1, d2 = st.wks, ss.wks
+    weights = np.ones(d1.shape[1])
+    if pairs is not None and len(pairs):
+        h1 = _hkm(st, pairs[:, 1], cfg)
+        h2 = _hkm(ss, pairs[:, 0], cfg)
+        d1, d2 = np.hstack([d1, h1]), np.hstack([d2, h2])
+        weights = np.concatenate([weights, np.full(h1.shape[1], cfg.landmark_weight)])
+    ops = None
+    if cfg.w_orient > 0:
+        if "wks" not in orient_cache:
+            o1 = spectral_orientation_operators(target.vertices, target.faces, st.evecs[:, :k], st.wks)
+            o2 = spectral_orientation_operators(source.vertices, source.faces, ss.evecs[:, :k], ss.wks)
+            orient_cache["wks"] = (o1, o2)
+        ops = orient_cache["wks"]
+    return fit_functional_map(
+        d1, d2, st.evals, st.evecs, st.mass, ss.evals, ss.evecs, ss.mass, k, k,
+        w_desc=1.0, w_lap=cfg.w_lap, w_dcomm=cfg.w_dcomm, w_orient=cfg.w_orient,
+        orient_ops=ops, desc_weights=weights,
+        orient_weights=np.ones(st.wks.shape[1]) if ops is not None else None,
+    )
+
+
+def _pairs_from_map(source, target, point_map, source_landmarks, target_candidates):
+    """Source landmarks and their images; confidence from agreement with a target candidate."""
+    from .geodesics import geodesic_distance
+
+    src = np.asarray(source_landmarks, dtype=np.int64)
+    img = np.asarray(point_map)[src]
+    if target_candidates is not None and len(target_candidates):
+        d = geodesic_distance(target, np.asarray(target_candidates))[img] / target.sqrt_area
+        conf = np.exp(-((d / 0.05) ** 2))
+    else:
+        conf = np.full(len(src), np.nan)
+    return np.stack([src, img], axis=1), conf
+
+
+@dataclass
+class Selection:
+    """The verified starting point of a correspondence (output of :func:`select_hypothesis`).
+
+    Attributes
+    ----------
+    fmap : (k, k) float64
+        Functional map of the chosen hypothesis (target -> source functions).
+    pairs : (p, 2) int64 or None
+        Its landmark pairs (source vertex, target vertex).
+    name : str
+    energy : dict
+    confidence : float
+    hypotheses : list of dict
+    source_landmarks, target_candidates : (c,) int64 or None
+    spectra : (target spectrum, source spectrum)
+    maps : list of (n_source,) int64 or None
+        The verification map of each hypothesis (for diagnostics).
+    """
+
+    fmap: np.ndarray
+    pairs: np.ndarray | None
+    name: str
+    energy: dict
+    confidence: float
+    hypotheses: list
+    source_landmarks: np.ndarray | None
+    target_candidates: np.ndarray | None
+    spectra: tuple
+    maps: list = field(default_factory=list)
+
+
+def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int = 0,
+                      config: PipelineConfig | None = None, timer=None) -> Selection:
+    """Steps 1-4 of the pipeline: spectra, landmark hypotheses, cheap maps, verification.
+
+    See :func:`correspond` for the parameters.
+    """
+    from .matching import match_landmarks
+    from .spectral.refine import fast_zoomout
+    from .verify import DistortionProbe, map_energy
+
+    cfg = config or PipelineConfig()
+    timer = timer or _Timer()
+    with timer("spectra"):
+        st, ss = _spectrum(target, cfg), _spectrum(source, cfg)
+
+    hyps: list[tuple[str, np.ndarray | None]] = []
+    source_landmarks = target_candidates = None
+    if isinstance(landmarks, str):
+        if landmarks == "none":
+            hyps.append(("none", None))
+        elif landmarks in ("auto", "rank"):
+            with timer("landmarks"):
+                match = match_landmarks(source, target, n_candidates=cfg.n_candidates, seed=seed)
+            ca, cb = match.candidates
+            source_landmarks, target_candidates = ca.indices, cb.indices
+            if landmarks == "rank":
+                p = min(5, len(ca.indices), len(cb.indices))
+                hyps.append(("rank", np.stack([ca.indices[:p], cb.indices[:p]], axis=1)))
+            else:
+                hyps.append(("none", None))
+                for i, h in enumerate(match.hypotheses[: cfg.n_hypotheses]):
+                    hyps.append((f"landmarks-{i}", h.pairs))
+        else:
+            raise InvalidArgumentError(
+                f"landmarks must be 'auto', 'none', 'rank' or an array of pairs, got {landmarks!r}"
+            )
+    else:
+        pairs = np.asarray(landmarks, dtype=np.int64).reshape(-1, 2)
+        if len(pairs) == 0:
+            raise InvalidArgumentError("the landmark pair array is empty")
+        for a, b in pairs:
+            source.check_vertex(a, "source landmark")
+            target.check_vertex(b, "target landmark")
+        hyps.append(("given", pairs))
+        source_landmarks = pairs[:, 0]
+
+    orient_cache: dict = {}
+    results = []
+    verify = len(hyps) > 1
+    probe = None
+    if verify:
+        with timer("verification"):
+            probe = DistortionProbe.build(source, cfg.probe_samples)
+
+    def evaluate(name, pairs):
+        with timer("init"):
+            C = _init_fmap(target, source, st, ss, pairs, cfg, orient_cache)
+        if not verify:
+            nan = float("nan")
+            return {"name": name, "pairs": pairs, "C": C, "p2p": None, "energy": nan, "distortion": nan, "flipped": nan}
+        with timer("verification"):
+            C, p2p = fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_verify, step=cfg.zoomout_step,
+                                  n_samples=cfg.verify_samples, seed=seed)
+            energy = map_energy(source, target, p2p, probe, cfg.flip_weight)
+        return {"name": name, "pairs": pairs, "C": C, "p2p": p2p, **energy}
+
+    for name, pairs in hyps:
+        results.append(evaluate(name, pairs))
+    if verify and cfg.relocate_landmarks and source_landmarks is not None:
+        # re-place the landmarks with the best map so far: its images of the source
+        # candidates are often better partners than any detected target point
+        best = min(results, key=lambda r: r["energy"])
+        moved = np.stack([source_landmarks, best["p2p"][source_landmarks]], axis=1)
+        results.append(evaluate("relocated", moved))
+
+    order = sorted(range(len(results)), key=lambda i: results[i]["energy"]) if verify else [0]
+    best = results[order[0]]
+    if verify and len(order) > 1:
+        gap = results[order[1]]["energy"] - best["energy"]
+        confidence = float(1 - np.exp(-max(gap, 0.0) / 0.01))
+    else:
+        confidence = float("nan")
+    report = [
+        {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items() if k not in ("C", "p2p")}
+        for r in results
+    ]
+    return Selection(
+        fmap=best["C"],
+        pairs=best["pairs"],
+        name=best["name"],
+        energy={k: best[k] for k in ("energy", "distortion", "flipped")},
+        confidence=confidence,
+        hypotheses=report,
+        source_landmarks=source_landmarks,
+        target_candidates=target_candidates,
+        spectra=(st, ss),
+        maps=[r["p2p"] for r in results],
+    )
+
+
+def refine_map(source: Shape, target: Shape, selection: Selection, method: str = "zoomout", seed: int = 0,
+               config: PipelineConfig | None = None, timer=None) -> Correspondence:
+    """Step 5-6: refine the selected map with ``method`` and report landmark pairs."""
+    from .spectral.convert import pointmap_from_fmap
+    from .spectral.refine import fast_zoomout, hkm_pointmap, icp_refine, zoomout
+
+    cfg = config or PipelineConfig()
+    timer = timer or _Timer()
+    if method not in METHODS:
+        raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    st, ss = selection.spectra
+    with timer("refine"):
+        C = selection.fmap
+        if method == "zoomout":
+            C, p2p = zoomout(C, st.evecs, ss.evecs, ss.mass, cfg.k_final, step=cfg.zoomout_step)
+        elif method == "fast_zoomout":
+            C, p2p = fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_final, step=cfg.zoomout_step,
+                                  n_samples=cfg.verify_samples, seed=seed)
+        elif method == "icp":
+            k = C.shape[0]
+            C, p2p = icp_refine(C, st.evecs[:, :k], ss.evecs[:, :k], M2=ss.mass)
+        elif method == "fmap":
+            k = C.shape[0]
+            p2p = pointmap_from_fmap(C, st.evecs[:, :k], ss.evecs[:, :k])
+        else:  # hkm
+            pairs = selection.pairs
+            if pairs is None or len(pairs) == 0:
+                raise InvalidArgumentError("method 'hkm' needs landmark pairs, but no landmarks were used")
+            from .spectral.descriptors import relative_times
+
+            times = (relative_times(st.evals, cfg.hkm_factors), relative_times(ss.evals, cfg.hkm_factors))
+            p2p = hkm_pointmap(st.evals, st.evecs, ss.evals, ss.evecs, pairs[:, ::-1], times)
+    point_map = np.asarray(p2p, dtype=np.int64)
+    with timer("landmark_pairs"):
+        if selection.source_landmarks is not None:
+            lp, conf = _pairs_from_map(source, target, point_map, selection.source_landmarks[:5],
+                                       selection.target_candidates)
+        else:
+            lp, conf = np.zeros((0, 2), np.int64), np.zeros(0)
+    return Correspondence(
+        point_map=point_map,
+        fmap=C,
+        landmark_pairs=lp,
+        pair_confidence=conf,
+        confidence=selection.confidence,
+        hypothesis=selection.name,
+        energy=selection.energy,
+        hypotheses=selection.hypotheses,
+        method=method,
+        timings=dict(timer.t),
+    )
+
+
+def correspond(
+    source: Shape,
+    target: Shape,
+    method: str = "zoomout",
+    landmarks="auto",
+    seed: int = 0,
+    config: PipelineConfig | None = None,
+) -> Correspondence:
+    """Dense point-to-point map from ``source`` to ``target``.
+
+    Parameters
+    ----------
+    source, target : Shape
+    method : {"zoomout", "fast_zoomout", "icp", "fmap", "hkm"}
+        Refinement of the chosen hypothesis: ZoomOut to ``k_final`` (default),
+        the sampled fast ZoomOut, spectral ICP at ``k_init``, none (the
+        functional map's own point map), or direct heat-kernel-map matching
+        from the landmark pairs (paper Eq. 8; needs landmarks).
+    landmarks : "auto", "none", "rank" or (p, 2) int array
+        "auto": match landmarks and verify (recommended); "none": no
+        landmarks; "rank": landmark i of the source with landmark i of the
+        target (the paper's use, kept for comparison); an array: these
+        (source vertex, target vertex) pairs, used as given.
+    seed : int
+    config : PipelineConfig, optional
+
+    Returns
+    -------
+    Correspondence
+    """
+    cfg = config or PipelineConfig()
+    if method not in METHODS:
+        raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    timer = _Timer()
+    sel = select_hypothesis(source, target, landmarks, seed, cfg, timer)
+    return refine_map(source, target, sel, method, seed, cfg, timer)
