@@ -130,8 +130,8 @@ def worker(args, pairs, out_path):
 
     col = open_collection(args.collection)
     cache: dict = {}
-    for a, b in pairs:
-        rec = evaluate_pair(col, a, b, not args.no_pyfm, cache)
+    for a, b, run_pyfm_here in pairs:
+        rec = evaluate_pair(col, a, b, run_pyfm_here and not args.no_pyfm, cache)
         with open(out_path, "a") as fh:
             fh.write(json.dumps(rec) + "\n")
         print(a, b, {k: round(v["error"], 2) for k, v in rec["methods"].items()}, flush=True)
@@ -192,6 +192,7 @@ def main():
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--no-pyfm", action="store_true")
+    ap.add_argument("--pyfm-every", type=int, default=1, help="run pyFM on every k-th pair only (it is slow)")
     ap.add_argument("--out", default=None)
     ap.add_argument("--report", nargs="*", default=None)
     args = ap.parse_args()
@@ -209,20 +210,16 @@ def main():
         p = out.with_suffix(f".w{i}.jsonl") if args.workers > 1 else out
         if p.exists():
             done |= {tuple(json.loads(line)["pair"]) for line in p.read_text().splitlines() if line.strip()}
-    todo = [p for p in pairs if tuple(p) not in done]
+    todo = [(a, b, i % args.pyfm_every == 0) for i, (a, b) in enumerate(pairs) if (a, b) not in done]
     print(f"{len(todo)} pairs to run ({len(done)} done)", flush=True)
     if args.workers <= 1:
         worker(args, todo, out)
     else:
         import multiprocessing as mp
 
-        # pairs of the same target go to the same worker (ground truth and spectra are reused)
-        by_target: dict = {}
-        for p in todo:
-            by_target.setdefault(p[1], []).append(p)
-        groups = [[] for _ in range(args.workers)]
-        for i, (_, ps) in enumerate(sorted(by_target.items(), key=lambda kv: -len(kv[1]))):
-            min(groups, key=len).extend(ps)
+        # a fixed shuffle, so that a run stopped early still covers the whole list evenly
+        order = np.random.default_rng(0).permutation(len(todo))
+        groups = [[todo[i] for i in order[w :: args.workers]] for w in range(args.workers)]
         procs = [mp.Process(target=worker, args=(args, g, out.with_suffix(f".w{i}.jsonl"))) for i, g in enumerate(groups)]
         for pr in procs:
             pr.start()

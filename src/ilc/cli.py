@@ -13,6 +13,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
 import typer
 
 from .errors import IlcError
@@ -151,6 +152,112 @@ def landmarks(
             typer.echo(f"{r:>4} {int(v):>8} {s:>9.4f} {m:>7.3f}")
         if output is not None:
             typer.echo(f"wrote {output}")
+
+
+@app.command()
+def match(
+    source_path: Path = typer.Argument(..., metavar="SOURCE", help="Source mesh."),
+    target_path: Path = typer.Argument(..., metavar="TARGET", help="Target mesh."),
+    method: str = typer.Option("zoomout", "--method", help="Refinement: zoomout, fast_zoomout, icp, fmap, hkm."),
+    landmarks_opt: str = typer.Option(
+        "auto", "--landmarks", help="auto (match + verify), none, rank, or a FILE of 'source target' index pairs."
+    ),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Write the map: one 0-based target index per source vertex."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="No progress, no summary."),
+    seed: int = typer.Option(0, "--seed", help="Random seed."),
+    component: str = typer.Option("largest", "--component", help="'largest' or 'error' for meshes with several components."),
+):
+    """Dense point-to-point map from SOURCE to TARGET."""
+    with _errors():
+        from .io import dumps_json, read_indices, write_indices
+        from .pipeline import METHODS, correspond
+
+        if method not in METHODS:
+            _fail(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
+        if output is not None and output.exists() and output.is_dir():
+            _fail(f"output is a directory: {output}")
+        prog = Progress(["reading", "map"], enabled=not (quiet or json_out))
+        t0 = time.perf_counter()
+        prog.stage("reading")
+        source = _load(source_path, component)
+        target = _load(target_path, component)
+        t_read = time.perf_counter() - t0
+        lm = landmarks_opt
+        if lm not in ("auto", "none", "rank"):
+            pairs = read_indices(Path(lm))
+            if pairs.ndim != 2 or pairs.shape[1] != 2:
+                _fail(f"{lm}: expected two integers per line (source vertex, target vertex)")
+            # file indices -> indices of the kept meshes
+            lm = _to_internal_pairs(pairs, source, target, lm)
+        prog.stage("landmarks, verification, refinement")
+        corr = correspond(source, target, method=method, landmarks=lm, seed=seed)
+        prog.close()
+        point_map = target.input_index[corr.point_map]
+        pairs_out = np.stack(
+            [source.input_index[corr.landmark_pairs[:, 0]], target.input_index[corr.landmark_pairs[:, 1]]], axis=1
+        ) if len(corr.landmark_pairs) else np.zeros((0, 2), dtype=np.int64)
+        if output is not None:
+            write_indices(output, _full_map(point_map, source))
+        timings = {"read": t_read, **corr.timings}
+        if json_out:
+            typer.echo(
+                dumps_json(
+                    {
+                        "source": str(source_path),
+                        "target": str(target_path),
+                        "method": method,
+                        "landmark_pairs": pairs_out,
+                        "pair_confidence": corr.pair_confidence,
+                        "confidence": corr.confidence,
+                        "hypothesis": corr.hypothesis,
+                        "energy": corr.energy,
+                        "hypotheses": [
+                            {k: h[k] for k in ("name", "energy", "distortion", "flipped")} for h in corr.hypotheses
+                        ],
+                        "n_source_vertices": source.n_vertices,
+                        "n_target_vertices": target.n_vertices,
+                        "seconds": sum(timings.values()),
+                        "timings": timings,
+                        "output": str(output) if output else None,
+                    }
+                )
+            )
+            return
+        _note_cleanup(source, quiet)
+        _note_cleanup(target, quiet)
+        if quiet:
+            return
+        typer.echo(
+            f"{source.name} -> {target.name}: {method}, hypothesis '{corr.hypothesis}' "
+            f"(distortion {corr.energy['distortion']:.3f}, flipped {corr.energy['flipped']:.2f}), "
+            f"{sum(timings.values()):.2f} s"
+        )
+        for (a, b), c in zip(pairs_out, corr.pair_confidence):
+            typer.echo(f"  landmark {int(a):>6} -> {int(b):>6}  confidence {c:.2f}")
+        if output is not None:
+            typer.echo(f"wrote {output}")
+
+
+def _to_internal_pairs(pairs, source, target, name):
+    """Map (source, target) file indices to the indices of the kept meshes."""
+    out = []
+    for a, b in pairs:
+        ia = np.nonzero(source.input_index == a)[0]
+        ib = np.nonzero(target.input_index == b)[0]
+        if len(ia) == 0 or len(ib) == 0:
+            _fail(f"{name}: pair {a} {b} refers to a vertex that is not in the mesh used")
+        out.append((ia[0], ib[0]))
+    return np.asarray(out, dtype=np.int64)
+
+
+def _full_map(point_map, source):
+    """The map on every vertex of the source file (-1 for vertices that were dropped)."""
+    n_file = int(source.input_index.max()) + 1 + 0
+    n_file = max(n_file, len(source.input_index) + source.cleanup.dropped_vertices)
+    full = np.full(n_file, -1, dtype=np.int64)
+    full[source.input_index] = point_map
+    return full
 
 
 @app.command()

@@ -75,7 +75,21 @@ def log_map(shape: Shape, vertex: int) -> np.ndarray:
     surface, so the latter is used.
     """
     v = shape.check_vertex(vertex)
-    return np.asarray(shape.vector_heat_solver.compute_log_map(v, "VectorHeat"))
+    try:
+        return np.asarray(shape.vector_heat_solver.compute_log_map(v, "VectorHeat"))
+    except ValueError as exc:
+        # The intrinsic-Delaunay connection Laplacian fails to factorise on a few meshes
+        # (TOSCA_r victoria7); the plain one works there. Rebuild once and retry.
+        if "factorization" not in str(exc) or shape.__dict__.get("_vh_plain"):
+            raise
+        import potpourri3d as pp3d
+
+        shape.__dict__["vector_heat_solver"] = pp3d.MeshVectorHeatSolver(
+            shape.vertices, shape.faces, use_intrinsic_delaunay=False
+        )
+        shape.__dict__["_vh_plain"] = True
+        shape.__dict__.pop("tangent_frames", None)
+        return np.asarray(shape.vector_heat_solver.compute_log_map(v, "VectorHeat"))
 
 
 def tangent_to_3d(shape: Shape, vertex: int, vectors: np.ndarray) -> np.ndarray:

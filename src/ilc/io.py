@@ -152,17 +152,23 @@ def read_indices(path: str | os.PathLike) -> np.ndarray:
 
 
 def dumps_json(obj) -> str:
-    """JSON with numpy scalars and arrays converted to plain Python."""
+    """Strict JSON: numpy scalars and arrays become plain Python, NaN and inf become null."""
 
-    def default(o):
+    def clean(o):
+        if isinstance(o, dict):
+            return {str(k): clean(v) for k, v in o.items()}
+        if isinstance(o, (list, tuple)):
+            return [clean(v) for v in o]
         if isinstance(o, np.ndarray):
-            return o.tolist()
-        if isinstance(o, np.integer):
+            return clean(o.tolist())
+        if isinstance(o, (np.integer,)):
             return int(o)
-        if isinstance(o, np.floating):
-            return float(o)
+        if isinstance(o, (float, np.floating)):
+            return float(o) if np.isfinite(o) else None
+        if isinstance(o, (np.bool_,)):
+            return bool(o)
         if isinstance(o, Path):
             return str(o)
-        raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+        return o
 
-    return json.dumps(obj, default=default)
+    return json.dumps(clean(obj), allow_nan=False)

@@ -53,9 +53,10 @@ class PipelineConfig:
     w_dcomm: float = 0.0
     n_hypotheses: int = 3
     n_candidates: int = 7
-    probe_samples: int = 16
+    probe_samples: int = 32
     flip_weight: float = 0.5
     relocate_landmarks: bool = True
+    recheck: int = 2
 
 
 @dataclass
@@ -216,6 +217,7 @@ class Selection:
     target_candidates: np.ndarray | None
     spectra: tuple
     maps: list = field(default_factory=list)
+    ranked: list = field(default_factory=list)
 
 
 def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int = 0,
@@ -315,6 +317,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         target_candidates=target_candidates,
         spectra=(st, ss),
         maps=[r["p2p"] for r in results],
+        ranked=[results[i] for i in order],
     )
 
 
@@ -329,27 +332,50 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
     if method not in METHODS:
         raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     st, ss = selection.spectra
-    with timer("refine"):
-        C = selection.fmap
-        if method == "zoomout":
-            C, p2p = zoomout(C, st.evecs, ss.evecs, ss.mass, cfg.k_final, step=cfg.zoomout_step)
-        elif method == "fast_zoomout":
-            C, p2p = fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_final, step=cfg.zoomout_step,
-                                  n_samples=cfg.verify_samples, seed=seed)
-        elif method == "icp":
-            k = C.shape[0]
-            C, p2p = icp_refine(C, st.evecs[:, :k], ss.evecs[:, :k], M2=ss.mass)
-        elif method == "fmap":
-            k = C.shape[0]
-            p2p = pointmap_from_fmap(C, st.evecs[:, :k], ss.evecs[:, :k])
-        else:  # hkm
-            pairs = selection.pairs
-            if pairs is None or len(pairs) == 0:
-                raise InvalidArgumentError("method 'hkm' needs landmark pairs, but no landmarks were used")
-            from .spectral.descriptors import relative_times
+    chosen = {"name": selection.name, "pairs": selection.pairs, "energy": selection.energy}
 
-            times = (relative_times(st.evals, cfg.hkm_factors), relative_times(ss.evals, cfg.hkm_factors))
-            p2p = hkm_pointmap(st.evals, st.evecs, ss.evals, ss.evecs, pairs[:, ::-1], times)
+    def run(C, pairs):
+        if method == "zoomout":
+            return zoomout(C, st.evecs, ss.evecs, ss.mass, cfg.k_final, step=cfg.zoomout_step)
+        if method == "fast_zoomout":
+            return fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_final, step=cfg.zoomout_step,
+                                n_samples=cfg.verify_samples, seed=seed)
+        if method == "icp":
+            k = C.shape[0]
+            return icp_refine(C, st.evecs[:, :k], ss.evecs[:, :k], M2=ss.mass)
+        if method == "fmap":
+            k = C.shape[0]
+            return C, pointmap_from_fmap(C, st.evecs[:, :k], ss.evecs[:, :k])
+        if pairs is None or len(pairs) == 0:
+            raise InvalidArgumentError("method 'hkm' needs landmark pairs, but no landmarks were used")
+        from .spectral.descriptors import relative_times
+
+        times = (relative_times(st.evals, cfg.hkm_factors), relative_times(ss.evals, cfg.hkm_factors))
+        return C, hkm_pointmap(st.evals, st.evecs, ss.evals, ss.evecs, pairs[:, ::-1], times)
+
+    with timer("refine"):
+        ranked = selection.ranked
+        if len(ranked) > 1 and cfg.recheck > 1 and method != "hkm":
+            # refine the best few and verify again: the refined maps are cleaner, so the
+            # energy separates a right map from a partly mirrored one better
+            from .verify import DistortionProbe, map_energy
+
+            probe = DistortionProbe.build(source, cfg.probe_samples)
+            best = None
+            for r in ranked[: cfg.recheck]:
+                C_r, p2p_r = run(r["C"], r["pairs"])
+                e = map_energy(source, target, p2p_r, probe, cfg.flip_weight)
+                if best is None or e["energy"] < best[2]["energy"]:
+                    best = (C_r, p2p_r, e, r)
+            C, p2p, energy, r = best
+            chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
+        else:
+            C, p2p = run(selection.fmap, selection.pairs)
+            from .verify import DistortionProbe, map_energy
+
+            # the user gets a ground-truth-free quality figure for every map
+            probe = DistortionProbe.build(source, cfg.probe_samples)
+            chosen["energy"] = map_energy(source, target, p2p, probe, cfg.flip_weight)
     point_map = np.asarray(p2p, dtype=np.int64)
     with timer("landmark_pairs"):
         if selection.source_landmarks is not None:
@@ -363,8 +389,8 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         landmark_pairs=lp,
         pair_confidence=conf,
         confidence=selection.confidence,
-        hypothesis=selection.name,
-        energy=selection.energy,
+        hypothesis=chosen["name"],
+        energy=chosen["energy"],
         hypotheses=selection.hypotheses,
         method=method,
         timings=dict(timer.t),

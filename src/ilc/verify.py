@@ -89,3 +89,69 @@ def map_energy(
     dist = probe.distortion(target, point_map)
     flip = flipped_fraction(source, target, point_map)
     return {"energy": dist + flip_weight * flip, "distortion": dist, "flipped": flip}
+
+
+@dataclass
+class OrientationProbe:
+    """Small triangles of source samples, to test whether a map keeps orientation.
+
+    A map can be noisy at the scale of single triangles (so that many of them
+    turn over whatever its orientation); triangles spanned by samples a few
+    centimetres apart are larger than that noise, and a mirror map turns them
+    all over.
+
+    Attributes
+    ----------
+    triples : (t, 3) int64
+        Source vertices of each probe triangle.
+    signs : (t,) float64
+        +1 / -1: orientation of each triangle against the source normal.
+    weights : (t,) float64
+    """
+
+    triples: np.ndarray
+    signs: np.ndarray
+    weights: np.ndarray
+
+    @classmethod
+    def build(cls, source: Shape, n_samples: int = 200, neighbours: int = 4) -> "OrientationProbe":
+        from scipy.spatial import cKDTree
+
+        from .spectral.refine import farthest_point_sampling as euclidean_fps
+
+        s = np.asarray(euclidean_fps(source.vertices, min(n_samples, source.n_vertices), 0), dtype=np.int64)
+        pts = source.vertices[s]
+        _, nb = cKDTree(pts).query(pts, k=neighbours + 1)
+        tri = []
+        for i in range(len(s)):
+            for a in range(1, neighbours + 1):
+                for b in range(a + 1, neighbours + 1):
+                    tri.append((i, nb[i, a], nb[i, b]))
+        tri = np.asarray(tri, dtype=np.int64)
+        signs, weights = _orientation(source, s[tri])
+        keep = weights > 0.2  # well-shaped probe triangles only
+        return cls(s[tri][keep], signs[keep], weights[keep])
+
+    def flipped(self, target: Shape, point_map: np.ndarray) -> float:
+        """Weighted share of probe triangles the map turns over (0: kept, 1: mirrored)."""
+        img = np.asarray(point_map)[self.triples]
+        signs, quality = _orientation(target, img)
+        valid = quality > 0.05
+        if not valid.any():
+            return 0.5
+        w = self.weights[valid]
+        return float(np.dot(w, signs[valid] != self.signs[valid]) / w.sum())
+
+
+def _orientation(shape: Shape, triples: np.ndarray):
+    """Orientation sign of triangles (against the normal at the first corner) and their shape quality."""
+    p = shape.vertices
+    e1 = p[triples[:, 1]] - p[triples[:, 0]]
+    e2 = p[triples[:, 2]] - p[triples[:, 0]]
+    cross = np.cross(e1, e2)
+    nrm = shape.vertex_normals[triples].sum(axis=1)
+    sign = np.sign(np.einsum("ij,ij->i", cross, nrm))
+    # quality: area relative to an equilateral triangle of the same longest edge
+    longest = np.maximum(np.maximum((e1 ** 2).sum(1), (e2 ** 2).sum(1)), ((e2 - e1) ** 2).sum(1))
+    quality = np.linalg.norm(cross, axis=1) / (np.sqrt(3) / 2 * np.maximum(longest, 1e-300))
+    return sign, quality
