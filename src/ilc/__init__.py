@@ -4,11 +4,18 @@ from .errors import IlcError, InvalidArgumentError, InvalidShapeError, ShapeFile
 from .geodesics import exp_map, geodesic_distance, geodesic_distances, log_map
 from .karcher import geometric_median, karcher_mean, karcher_means
 from .landmarks import Landmarks, ordered_landmarks
+from .matching import LandmarkMatch, match_landmarks
+from .pipeline import Correspondence, PipelineConfig, correspond
 from .shape import Shape
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Correspondence",
+    "LandmarkMatch",
+    "PipelineConfig",
+    "correspond",
+    "match_landmarks",
     "IlcError",
     "InvalidArgumentError",
     "InvalidShapeError",

@@ -97,6 +97,8 @@ def landmarks(
     starts: int = typer.Option(10, "--starts", min=1, help="Karcher-mean starts."),
     p: int = typer.Option(2, "--p", min=1, max=2, help="2: Karcher means, 1: geometric medians."),
     component: str = typer.Option("largest", "--component", help="Several connected components: 'largest' keeps the largest, 'error' refuses."),
+    render: Optional[Path] = typer.Option(None, "--render", help="Write a PNG: the shape with its landmarks and Karcher means."),
+    html: Optional[Path] = typer.Option(None, "--html", help="Write a self-contained interactive HTML page."),
 ):
     """Ordered intrinsic landmarks of one shape (farthest points from its Karcher means)."""
     with _errors():
@@ -118,6 +120,7 @@ def landmarks(
         idx = shape.input_index[lm.indices]
         if output is not None:
             write_indices(output, idx)
+        pictures = _landmark_pictures(shape, lm, render, html)
         if json_out:
             k = lm.karcher
             typer.echo(
@@ -139,6 +142,7 @@ def landmarks(
                         "seconds": t_read + t_lm,
                         "timings": {"read": t_read, "landmarks": t_lm},
                         "output": str(output) if output else None,
+                        "pictures": pictures,
                     }
                 )
             )
@@ -150,8 +154,9 @@ def landmarks(
         typer.echo(f"{'rank':>4} {'vertex':>8} {'score':>9} {'margin':>7}")
         for r, (v, s, m) in enumerate(zip(idx, lm.scores, lm.margins)):
             typer.echo(f"{r:>4} {int(v):>8} {s:>9.4f} {m:>7.3f}")
-        if output is not None:
-            typer.echo(f"wrote {output}")
+        for path in [output, *pictures]:
+            if path is not None:
+                typer.echo(f"wrote {path}")
 
 
 @app.command()
@@ -167,6 +172,8 @@ def match(
     quiet: bool = typer.Option(False, "-q", "--quiet", help="No progress, no summary."),
     seed: int = typer.Option(0, "--seed", help="Random seed."),
     component: str = typer.Option("largest", "--component", help="'largest' or 'error' for meshes with several components."),
+    render: Optional[Path] = typer.Option(None, "--render", help="Write a PNG: both shapes, matched landmarks, colours carried through the map."),
+    html: Optional[Path] = typer.Option(None, "--html", help="Write a self-contained interactive HTML page."),
 ):
     """Dense point-to-point map from SOURCE to TARGET."""
     with _errors():
@@ -199,6 +206,7 @@ def match(
         ) if len(corr.landmark_pairs) else np.zeros((0, 2), dtype=np.int64)
         if output is not None:
             write_indices(output, _full_map(point_map, source))
+        pictures = _match_pictures(source, target, corr, render, html)
         timings = {"read": t_read, **corr.timings}
         if json_out:
             typer.echo(
@@ -220,6 +228,7 @@ def match(
                         "seconds": sum(timings.values()),
                         "timings": timings,
                         "output": str(output) if output else None,
+                        "pictures": pictures,
                     }
                 )
             )
@@ -235,8 +244,37 @@ def match(
         )
         for (a, b), c in zip(pairs_out, corr.pair_confidence):
             typer.echo(f"  landmark {int(a):>6} -> {int(b):>6}  confidence {c:.2f}")
-        if output is not None:
-            typer.echo(f"wrote {output}")
+        for path in [output, *pictures]:
+            if path is not None:
+                typer.echo(f"wrote {path}")
+
+
+def _landmark_pictures(shape, lm, render: Optional[Path], html: Optional[Path]) -> list:
+    out = []
+    if render is not None:
+        from .render import render_landmarks
+
+        out.append(str(render_landmarks(shape, lm, path=render, title=shape.name).path))
+    if html is not None:
+        from .viewer import html_landmarks
+
+        out.append(str(html_landmarks(shape, lm, path=html, title=shape.name)))
+    return out
+
+
+def _match_pictures(source, target, corr, render: Optional[Path], html: Optional[Path]) -> list:
+    out = []
+    title = f"{source.name} -> {target.name}"
+    pairs = corr.landmark_pairs if len(corr.landmark_pairs) else None
+    if render is not None:
+        from .render import render_match
+
+        out.append(str(render_match(source, target, corr.point_map, pairs, path=render, title=title).path))
+    if html is not None:
+        from .viewer import html_match
+
+        out.append(str(html_match(source, target, corr.point_map, pairs, path=html, title=title)))
+    return out
 
 
 def _to_internal_pairs(pairs, source, target, name):
@@ -265,40 +303,84 @@ def demo(
     out: Path = typer.Option(Path("ilc-demo"), "--out", help="Folder for the results."),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="Print only where the results are."),
 ):
-    """Run ilc on the two shapes shipped with it (no data needed) and write the results."""
+    """Run ilc on the two FAUST_r shapes shipped with it and write pictures, a page and the error."""
     with _errors():
         from .datasets import example_collection
+        from .evaluation import GroundTruthDistances, is_flipped, map_error
         from .io import dumps_json, write_indices, write_text_atomic
         from .landmarks import ordered_landmarks
+        from .pipeline import correspond
+        from .render import plot_error_curve, render_landmarks, render_match
+        from .viewer import html_match
 
         col = example_collection()
-        names = col.names()
+        a, b = col.pairs()[0]
+        if out.exists() and not out.is_dir():
+            _fail(f"--out must be a folder: {out}")
         out.mkdir(parents=True, exist_ok=True)
-        prog = Progress([f"landmarks {n}" for n in names], enabled=not quiet)
-        summary = {"shapes": {}}
-        for name in names:
-            prog.stage(f"landmarks {name}")
-            t = time.perf_counter()
-            shape = col.shape(name)
-            lm = ordered_landmarks(shape)
-            seconds = time.perf_counter() - t
-            write_indices(out / f"{name}.landmarks.txt", shape.input_index[lm.indices])
-            summary["shapes"][name] = {
-                "n_vertices": shape.n_vertices,
-                "landmarks": shape.input_index[lm.indices],
-                "scores": lm.scores,
-                "karcher_means": shape.input_index[lm.karcher.vertices],
-                "seconds": seconds,
-            }
+        stages = ["landmarks", "map", "pictures", "error"]
+        prog = Progress(stages, enabled=not quiet)
+        summary: dict = {"source": a, "target": b, "files": []}
+
+        def wrote(path):
+            summary["files"].append(str(path))
+
+        prog.stage("landmarks on both shapes")
+        t0 = time.perf_counter()
+        shapes = {n: col.shape(n) for n in (a, b)}
+        lms = {}
+        for name, shape in shapes.items():
+            lms[name] = ordered_landmarks(shape)
+            write_indices(out / f"{name}.landmarks.txt", shape.input_index[lms[name].indices])
+            wrote(out / f"{name}.landmarks.txt")
+        t_lm = time.perf_counter() - t0
+        prog.stage("matching, verification, dense map")
+        corr = correspond(shapes[a], shapes[b])
+        write_indices(out / "map.txt", corr.point_map)
+        wrote(out / "map.txt")
+        prog.stage("pictures")
+        for name, shape in shapes.items():
+            wrote(render_landmarks(shape, lms[name], path=out / f"{name}.landmarks.png", title=f"{name}: landmarks").path)
+        pairs = corr.landmark_pairs if len(corr.landmark_pairs) else None
+        wrote(render_match(shapes[a], shapes[b], corr.point_map, pairs, path=out / "map.png",
+                           title=f"{a} -> {b}: colours carried through the map").path)
+        wrote(render_match(shapes[a], shapes[b], corr.point_map, pairs, path=out / "map_checker.png", mode="checker",
+                           title=f"{a} -> {b}: checkerboard carried through the map").path)
+        wrote(html_match(shapes[a], shapes[b], corr.point_map, pairs, path=out / "map.html", title=f"{a} -> {b}"))
+        prog.stage("error against the ground truth")
+        import tempfile
+
+        vts_a, vts_b = col.correspondence(a), col.correspondence(b)
+        with tempfile.TemporaryDirectory() as tmp:
+            gt = GroundTruthDistances(shapes[b], vts_b, f"example-{b}", cache_dir=tmp)
+            errors = gt.errors(corr.point_map[vts_a])
+            flipped = is_flipped(corr.point_map, vts_a, col.correspondence(b, symmetric=True), gt)
+        wrote(plot_error_curve({f"ilc ({corr.method}, landmarks: {corr.hypothesis})": errors},
+                               out / "error_curve.png", title=f"{a} -> {b}"))
         prog.close()
+        summary.update(
+            landmarks={n: shapes[n].input_index[lm.indices] for n, lm in lms.items()},
+            landmark_pairs=corr.landmark_pairs,
+            pair_confidence=corr.pair_confidence,
+            hypothesis=corr.hypothesis,
+            mean_error_x100=100 * float(errors.mean()),
+            flipped=flipped,
+            seconds={"landmarks": t_lm, **corr.timings},
+        )
         write_text_atomic(out / "summary.json", dumps_json(summary) + "\n")
+        wrote(out / "summary.json")
         if not quiet:
-            for name, info in summary["shapes"].items():
-                typer.echo(
-                    f"{name}: {info['n_vertices']} vertices, landmarks {list(map(int, info['landmarks']))} "
-                    f"({info['seconds']:.2f} s)"
-                )
+            typer.echo(f"{a} -> {b}: mean geodesic error x100 = {100 * errors.mean():.2f} "
+                       f"(ground truth shipped with the example), hypothesis '{corr.hypothesis}', "
+                       f"map in {sum(corr.timings.values()):.1f} s")
+            for f in summary["files"]:
+                typer.echo(f"  {f}")
         typer.echo(f"results in {out.resolve()}/")
+
+
+from .cli_view import register as _register_view  # noqa: E402
+
+_register_view(app, errors=_errors)
 
 
 def main():  # console-script entry point

@@ -1,0 +1,226 @@
+"""Conversions between functional maps and point maps, and the nearest-neighbour search behind them.
+
+Conventions (those of pyFM): shape 1 is the source, shape 2 the target.
+
+* ``C12`` (k2, k1) maps coefficients of functions on shape 1 (in
+  ``evecs1[:, :k1]``) to coefficients on shape 2 (in ``evecs2[:, :k2]``).
+* ``p2p_21`` (n2,) gives for each vertex of shape 2 a vertex of shape 1. It
+  *pulls back* functions: ``f2 = f1[p2p_21]``, hence
+  ``C12 = Phi2^T M2 Phi1[p2p_21]``.
+* ``p2p_12`` (n1,) is the forward map, source vertex -> target vertex (what the
+  product reports).
+
+Spectral embedding: a delta at ``x`` on shape 1 has coefficients
+``Phi1[x]`` (up to its area); ``C12`` carries them to ``C12 Phi1[x]^T`` on
+shape 2, to be compared with ``Phi2[y]``. The source points thus sit at the
+rows of ``Phi1[:, :k1] @ C12.T`` and the target points at the rows of
+``Phi2[:, :k2]``, both in R^k2: :func:`pointmap_from_fmap` matches each
+target row to its nearest source row, :func:`pointmap_12_from_fmap` each
+source row to its nearest target row (same embedding, queried the other way).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import InvalidArgumentError
+
+__all__ = [
+    "nearest_neighbors",
+    "pointmap_from_fmap",
+    "pointmap_12_from_fmap",
+    "fmap_from_pointmap",
+    "invert_pointmap",
+]
+
+# Measured single-threaded (OpenBLAS, FAUST_r 5k x 5k vertices, best of 5):
+#   dim       6      10      20      30      60     100
+#   gemm    15 ms   14 ms   17 ms   21 ms   32 ms   48 ms
+#   kdtree   8 ms   36 ms  270 ms  460 ms  0.96 s  1.7 s
+# so the tree is only used for very low dimensions, where it wins.
+_TREE_MAX_DIM = 6
+_BLOCK_BYTES = 8 << 20
+
+
+def nearest_neighbors(database, queries, method: str = "auto") -> np.ndarray:
+    """Index of the nearest database row (Euclidean) for each query row.
+
+    Parameters
+    ----------
+    database : (n, d) array
+    queries : (q, d) array
+    method : {"auto", "gemm", "kdtree"}
+        ``gemm``: brute force in float32 by blocks, using
+        ``|a - b|^2 = |b|^2 - 2 a.b + |a|^2`` (one GEMM per block of queries,
+        with ``|b|^2`` folded in as an extra coordinate, then ``argmin``).
+        Exact up to float32 rounding: near-ties may resolve differently
+        from a float64 search. ``kdtree``: scipy cKDTree, exact.
+        ``auto`` uses the tree only for d <= 6.
+
+    Returns
+    -------
+    (q,) int64
+    """
+    db = np.asarray(database)
+    qs = np.asarray(queries)
+    if db.ndim != 2 or qs.ndim != 2 or db.shape[1] != qs.shape[1]:
+        raise InvalidArgumentError(f"database and queries must be (n, d) and (q, d), got {db.shape}, {qs.shape}")
+    if len(db) == 0:
+        raise InvalidArgumentError("empty database")
+    if method == "auto":
+        method = "kdtree" if db.shape[1] <= _TREE_MAX_DIM else "gemm"
+    if method == "kdtree":
+        from scipy.spatial import cKDTree
+
+        return np.asarray(cKDTree(db).query(qs, k=1)[1], dtype=np.int64)
+    if method != "gemm":
+        raise InvalidArgumentError(f"method must be auto, gemm or kdtree, got {method!r}")
+    n, d = db.shape
+    # centre both sets on the database mean: smaller numbers, less float32 cancellation
+    centre = db.mean(axis=0)
+    b = np.empty((n, d + 1), dtype=np.float32)
+    b[:, :d] = db - centre
+    b[:, d] = -0.5 * np.einsum("ij,ij->i", b[:, :d], b[:, :d])
+    a = np.empty((len(qs), d + 1), dtype=np.float32)
+    a[:, :d] = qs - centre
+    a[:, d] = 1.0
+    bt = np.ascontiguousarray(b.T)
+    # argmax of a.b - |b|^2 / 2  ==  argmin of |a - b|^2
+    block = int(max(16, min(len(qs), _BLOCK_BYTES // (4 * n))))
+    out = np.empty(len(qs), dtype=np.int64)
+    buf = np.empty((block, n), dtype=np.float32)
+    for s in range(0, len(qs), block):
+        e = min(len(qs), s + block)
+        score = np.matmul(a[s:e], bt, out=buf[: e - s])
+        out[s:e] = np.argmax(score, axis=1)
+    return out
+
+
+def _check_fmap(C12, evecs1, evecs2):
+    C = np.asarray(C12, dtype=np.float64)
+    if C.ndim != 2:
+        raise InvalidArgumentError(f"C12 must be a (k2, k1) matrix, got shape {C.shape}")
+    k2, k1 = C.shape
+    if evecs1.shape[1] < k1 or evecs2.shape[1] < k2:
+        raise InvalidArgumentError(
+            f"C12 is {k2}x{k1} but only {evecs1.shape[1]} source / {evecs2.shape[1]} target eigenvectors are given"
+        )
+    return C, k1, k2
+
+
+def pointmap_from_fmap(C12, evecs1, evecs2, method: str = "auto") -> np.ndarray:
+    """Point map ``p2p_21`` (target -> source) from ``C12``: nearest neighbours in the spectral embedding.
+
+    ``p2p_21[y] = argmin_x || Phi2[y, :k2] - C12 Phi1[x, :k1]^T ||``.
+
+    Parameters
+    ----------
+    C12 : (k2, k1) array
+    evecs1 : (n1, >=k1) array
+        Source eigenvectors; the rows may be a subset of the vertices (the
+        result then indexes that subset).
+    evecs2 : (n2, >=k2) array
+        Target eigenvectors (rows may be a subset likewise).
+    method : see :func:`nearest_neighbors`
+
+    Returns
+    -------
+    p2p_21 : (n2,) int64, values in [0, n1)
+    """
+    C, k1, k2 = _check_fmap(C12, evecs1, evecs2)
+    emb1 = np.asarray(evecs1[:, :k1]) @ C.T  # (n1, k2)
+    return nearest_neighbors(emb1, np.asarray(evecs2[:, :k2]), method)
+
+
+def pointmap_12_from_fmap(C12, evecs1, evecs2, method: str = "auto", adjoint: bool = False) -> np.ndarray:
+    """Forward point map ``p2p_12`` (source -> target) from ``C12``.
+
+    Default: the embedding of :func:`pointmap_from_fmap` queried the other
+    way, ``p2p_12[x] = argmin_y || C12 Phi1[x, :k1]^T - Phi2[y, :k2] ||``:
+    the image of the delta at ``x`` is matched to the target delta it is
+    closest to. With ``adjoint=True``, ``C12^T`` is used as the map
+    ``C21`` instead (``p2p_12[x] = argmin_y || Phi1[x] - C12^T Phi2[y] ||``),
+    which is the same for an orthonormal square ``C12`` (an isometry).
+    On FAUST_r after ZoomOut the two agree to within ~1% of the error.
+
+    Returns
+    -------
+    p2p_12 : (n1,) int64, values in [0, n2)
+    """
+    C, k1, k2 = _check_fmap(C12, evecs1, evecs2)
+    if adjoint:
+        emb2 = np.asarray(evecs2[:, :k2]) @ C  # (n2, k1)
+        return nearest_neighbors(emb2, np.asarray(evecs1[:, :k1]), method)
+    emb1 = np.asarray(evecs1[:, :k1]) @ C.T
+    return nearest_neighbors(np.asarray(evecs2[:, :k2]), emb1, method)
+
+
+def fmap_from_pointmap(p2p_21, evecs1, evecs2, M2=None, k1: int | None = None, k2: int | None = None) -> np.ndarray:
+    """Functional map ``C12`` (k2, k1) induced by a point map ``p2p_21``.
+
+    With the target mass ``M2``: ``C12 = Phi2^T M2 Phi1[p2p_21]`` (the exact
+    projection of the pulled-back basis). Without it, the least-squares fit
+    ``argmin_C || Phi2 C - Phi1[p2p_21] ||``, which also works when the rows of
+    ``evecs2`` (and ``p2p_21``) are a sample of the target vertices.
+
+    Parameters
+    ----------
+    p2p_21 : (n2,) int array, or (n2, n1) sparse matrix (soft / precise map)
+    evecs1 : (n1, >=k1) array
+    evecs2 : (n2, >=k2) array
+    M2 : (n2, n2) sparse mass matrix or (n2,) vertex areas, optional
+    k1, k2 : int, optional
+        Default: all columns given.
+
+    Returns
+    -------
+    C12 : (k2, k1) float64
+    """
+    k1 = evecs1.shape[1] if k1 is None else int(k1)
+    k2 = evecs2.shape[1] if k2 is None else int(k2)
+    if k1 > evecs1.shape[1] or k2 > evecs2.shape[1]:
+        raise InvalidArgumentError(f"k1={k1}, k2={k2} exceed the eigenvectors given")
+    phi1 = np.asarray(evecs1[:, :k1])
+    phi2 = np.asarray(evecs2[:, :k2])
+    if sp.issparse(p2p_21):
+        pulled = np.asarray(p2p_21 @ phi1)
+    else:
+        p2p = np.asarray(p2p_21)
+        if p2p.ndim != 1 or len(p2p) != phi2.shape[0]:
+            raise InvalidArgumentError(f"p2p_21 must have {phi2.shape[0]} entries, got shape {p2p.shape}")
+        pulled = phi1[p2p]
+    if M2 is None:
+        return np.linalg.lstsq(phi2, pulled, rcond=None)[0]
+    m2 = np.asarray(M2.diagonal() if sp.issparse(M2) else M2, dtype=np.float64).ravel()
+    if m2.shape[0] != phi2.shape[0]:
+        raise InvalidArgumentError("M2 does not match evecs2 (use M2=None for sampled vertices)")
+    return phi2.T @ (m2[:, None] * pulled)
+
+
+def invert_pointmap(p2p_21, n1: int, embedding1=None) -> np.ndarray:
+    """A forward map ``p2p_12`` (n1,) from ``p2p_21`` (n2,), for when no functional map is at hand.
+
+    Vertices of shape 1 that are some ``p2p_21[y]`` take one such ``y``; the
+    others take the image of their nearest hit source vertex in
+    ``embedding1`` (n1, d) (e.g. vertex positions or eigenvectors), or of the
+    next hit vertex in index order if none is given.
+    Prefer :func:`pointmap_12_from_fmap` when ``C12`` is known.
+
+    Returns
+    -------
+    (n1,) int64
+    """
+    p2p = np.asarray(p2p_21, dtype=np.int64)
+    out = np.full(n1, -1, dtype=np.int64)
+    out[p2p] = np.arange(len(p2p))
+    hit = np.flatnonzero(out >= 0)
+    miss = np.flatnonzero(out < 0)
+    if len(miss):
+        if embedding1 is None:
+            out[miss] = out[hit[np.clip(np.searchsorted(hit, miss), 0, len(hit) - 1)]]
+        else:
+            e1 = np.asarray(embedding1, dtype=np.float64)
+            nn = nearest_neighbors(e1[hit], e1[miss])
+            out[miss] = out[hit[nn]]
+    return out

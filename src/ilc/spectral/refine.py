@@ -1,0 +1,280 @@
+"""Map refinement: spectral ICP, ZoomOut and its sampled variant, and heat-kernel-map matching (Eq. 8).
+
+Conventions of :mod:`ilc.spectral.convert`: ``C12`` is (k2, k1), ``p2p_21``
+maps each target vertex to a source vertex. Use
+:func:`ilc.spectral.convert.pointmap_12_from_fmap` on the returned ``C12``
+for the forward (source -> target) map.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InvalidArgumentError
+from .convert import fmap_from_pointmap, nearest_neighbors, pointmap_from_fmap
+from .descriptors import heat_kernel_maps
+
+__all__ = [
+    "icp_refine",
+    "zoomout",
+    "fast_zoomout",
+    "farthest_point_sampling",
+    "hkm_pointmap",
+]
+
+
+def _pair(k, name: str) -> tuple[int, int]:
+    """(k1, k2) from an int or a pair."""
+    if np.ndim(k) == 0:
+        return int(k), int(k)
+    if len(k) != 2:
+        raise InvalidArgumentError(f"{name} must be an int or a pair (k1, k2), got {k!r}")
+    return int(k[0]), int(k[1])
+
+
+def _orthogonalize(C: np.ndarray) -> np.ndarray:
+    """Closest matrix with orthonormal rows or columns (U V^T of the SVD)."""
+    U, _, Vt = np.linalg.svd(C, full_matrices=False)
+    return U @ Vt
+
+
+def icp_refine(C12, evecs1, evecs2, n_iter: int = 10, M2=None, tol: float = 1e-10):
+    """Spectral ICP (Ovsjanikov et al. 2012): alternate a point map and the nearest orthonormal map.
+
+    Each iteration: ``p2p_21 = NN(C12)``, ``C = fmap_from_pointmap(p2p_21)``,
+    then ``C12 = U V^T`` from the SVD of ``C`` (the nearest orthonormal
+    matrix: the map of an area-preserving isometry is orthonormal).
+
+    Parameters
+    ----------
+    C12 : (k2, k1) array
+    evecs1 : (n1, >=k1) array
+    evecs2 : (n2, >=k2) array
+    n_iter : int
+    M2 : (n2, n2) sparse or (n2,) array, optional
+        Target mass: ``C = Phi2^T M2 Phi1[p2p]``; least squares without it.
+    tol : float
+        Stop when ``||C_new - C||_F / sqrt(k)`` falls below it.
+
+    Returns
+    -------
+    C12 : (k2, k1) float64
+    p2p_21 : (n2,) int64, from the final ``C12``
+    """
+    C = np.asarray(C12, dtype=np.float64)
+    k2, k1 = C.shape
+    for _ in range(int(n_iter)):
+        p2p = pointmap_from_fmap(C, evecs1, evecs2)
+        C_new = _orthogonalize(fmap_from_pointmap(p2p, evecs1, evecs2, M2, k1, k2))
+        delta = np.linalg.norm(C_new - C) / np.sqrt(min(k1, k2))
+        C = C_new
+        if delta < tol:
+            break
+    return C, pointmap_from_fmap(C, evecs1, evecs2)
+
+
+def _schedule(k_start: tuple[int, int], k_final: tuple[int, int], step: tuple[int, int]):
+    """Sizes (k1, k2) visited by ZoomOut after the start, ending exactly at k_final."""
+    (a1, a2), (f1, f2), (s1, s2) = k_start, k_final, step
+    if s1 < 1 or s2 < 1:
+        raise InvalidArgumentError(f"step must be >= 1, got {step}")
+    if f1 < a1 or f2 < a2:
+        raise InvalidArgumentError(f"k_final {k_final} is smaller than the starting size {k_start}")
+    out = []
+    while (a1, a2) != (f1, f2):
+        a1, a2 = min(f1, a1 + s1), min(f2, a2 + s2)
+        out.append((a1, a2))
+    return out
+
+
+def _check_sizes(k_final, evecs1, evecs2):
+    f1, f2 = k_final
+    if f1 > evecs1.shape[1] or f2 > evecs2.shape[1]:
+        raise InvalidArgumentError(
+            f"k_final {k_final} needs {f1} source / {f2} target eigenvectors, "
+            f"{evecs1.shape[1]} / {evecs2.shape[1]} given"
+        )
+
+
+def zoomout(C12, evecs1, evecs2, M2, k_final, step=1):
+    """ZoomOut (Melzi et al. 2019): grow the functional map by alternating point maps and projections.
+
+    From ``C12`` (k2, k1), repeat: ``p2p_21 = NN(C12)`` in the current
+    embedding, then ``C12 = Phi2[:, :k2']^T M2 Phi1[p2p_21, :k1']`` one
+    ``step`` larger, until ``k_final``; the point map of the final ``C12``
+    is returned with it.
+
+    Parameters
+    ----------
+    C12 : (k2, k1) array
+        Initial map (typically 20-30 on a side).
+    evecs1 : (n1, >=k1_final) array
+    evecs2 : (n2, >=k2_final) array
+    M2 : (n2, n2) sparse or (n2,) array
+        Target mass matrix (vertex areas).
+    k_final : int or (k1, k2)
+    step : int or (int, int)
+        Growth per iteration (1 in the paper; larger is faster and a little
+        less accurate).
+
+    Returns
+    -------
+    C12 : (k2_final, k1_final) float64
+    p2p_21 : (n2,) int64
+    """
+    C = np.asarray(C12, dtype=np.float64)
+    k2, k1 = C.shape
+    kf = _pair(k_final, "k_final")
+    _check_sizes(kf, evecs1, evecs2)
+    for n1, n2 in _schedule((k1, k2), kf, _pair(step, "step")):
+        p2p = pointmap_from_fmap(C, evecs1, evecs2)
+        C = fmap_from_pointmap(p2p, evecs1, evecs2, M2, n1, n2)
+    return C, pointmap_from_fmap(C, evecs1, evecs2)
+
+
+def farthest_point_sampling(points, n_samples: int, seed: int = 0) -> np.ndarray:
+    """Euclidean farthest-point sample of the rows of ``points``.
+
+    Parameters
+    ----------
+    points : (n, d) array
+        Vertex positions (or any embedding).
+    n_samples : int
+    seed : int
+        Picks the first point.
+
+    Returns
+    -------
+    (min(n_samples, n),) int64, distinct indices
+    """
+    X = np.asarray(points, dtype=np.float64)
+    n = len(X)
+    s = min(int(n_samples), n)
+    if s < 1:
+        raise InvalidArgumentError(f"n_samples must be >= 1, got {n_samples}")
+    out = np.empty(s, dtype=np.int64)
+    out[0] = np.random.default_rng(seed).integers(n)
+    d = np.einsum("ij,ij->i", X - X[out[0]], X - X[out[0]])
+    for i in range(1, s):
+        out[i] = int(np.argmax(d))
+        diff = X - X[out[i]]
+        np.minimum(d, np.einsum("ij,ij->i", diff, diff), out=d)
+    return out
+
+
+def fast_zoomout(
+    C12,
+    evecs1,
+    evecs2,
+    M2,
+    k_final,
+    step=1,
+    n_samples: int = 1000,
+    seed: int = 0,
+    samples=None,
+    vertices2=None,
+    source_samples=None,
+):
+    """Sampled ZoomOut (Melzi et al. 2019, Sec. 4.3): the iterations only see a sample of the target.
+
+    Each iteration matches only the sampled target vertices (to all source
+    vertices, or to ``source_samples``) and fits the larger map by least
+    squares on those rows; the full point map is computed once, at the end.
+    Cost per iteration ~ ``n_samples / n2`` of :func:`zoomout`'s.
+
+    Parameters
+    ----------
+    C12, evecs1, evecs2, M2, k_final, step
+        As in :func:`zoomout` (``M2`` is not needed by the sampled fits and is
+        accepted for symmetry).
+    n_samples : int
+        Target vertices used when ``samples`` is not given.
+    seed : int
+        Seeds the sample (start of the farthest-point sampling, or the random draw).
+    samples : (s,) int array, optional
+        Target vertices to use (e.g. a geodesic farthest-point sample).
+    vertices2 : (n2, 3) array, optional
+        Target vertex positions: draw a Euclidean farthest-point sample of
+        ``n_samples``. Without ``samples`` or ``vertices2`` the sample is a
+        seeded uniform draw.
+    source_samples : (s1,) int array, optional
+        Restrict the source side of the search too (faster, coarser maps).
+
+    Returns
+    -------
+    C12 : (k2_final, k1_final) float64
+    p2p_21 : (n2,) int64, on all target vertices
+    """
+    del M2  # the sampled fits are least squares; kept for the zoomout signature
+    C = np.asarray(C12, dtype=np.float64)
+    k2, k1 = C.shape
+    kf = _pair(k_final, "k_final")
+    _check_sizes(kf, evecs1, evecs2)
+    n2 = evecs2.shape[0]
+    if samples is not None:
+        sub2 = np.unique(np.asarray(samples, dtype=np.int64))
+    elif vertices2 is not None:
+        sub2 = np.sort(farthest_point_sampling(vertices2, n_samples, seed))
+    else:
+        sub2 = np.sort(np.random.default_rng(seed).choice(n2, size=min(int(n_samples), n2), replace=False))
+    if len(sub2) < kf[1]:
+        raise InvalidArgumentError(f"{len(sub2)} samples cannot fit a map with {kf[1]} target functions")
+    if sub2.min() < 0 or sub2.max() >= n2:
+        raise InvalidArgumentError("samples must be target vertex indices")
+    e2 = np.ascontiguousarray(evecs2[sub2, : kf[1]])
+    rows1 = slice(None) if source_samples is None else np.asarray(source_samples, dtype=np.int64)
+    e1 = np.ascontiguousarray(evecs1[rows1, : kf[0]])
+    for m1, m2 in _schedule((k1, k2), kf, _pair(step, "step")):
+        p2p = pointmap_from_fmap(C, e1, e2)  # (s,) indices into e1 rows
+        C = fmap_from_pointmap(p2p, e1, e2, None, m1, m2)
+    return C, pointmap_from_fmap(C, evecs1, evecs2)
+
+
+def hkm_pointmap(evals1, evecs1, evals2, evecs2, pairs, times, normalize: str = "source") -> np.ndarray:
+    """Point map from heat kernel maps at matched landmarks (paper Eq. 8).
+
+    ``p2p_21[y] = argmin_x || Phi_p(x) - Phi_q(y) ||`` where ``Phi_p(x)``
+    stacks ``k_t(p_j, x)`` over the landmark pairs ``(p_j, q_j)`` and the times.
+
+    Parameters
+    ----------
+    evals1, evecs1 : (K1,), (n1, K1) arrays
+        Source eigenbasis (all columns given are used).
+    evals2, evecs2 : (K2,), (n2, K2) arrays
+    pairs : (p, 2) int array
+        Column 0 a source vertex, column 1 its target vertex.
+    times : (t,) array, or a pair of arrays (times1, times2)
+        Diffusion times (length^2). One array is used on both shapes; give
+        per-shape times (e.g. :func:`ilc.spectral.descriptors.relative_times`
+        of each spectrum) when the shapes differ in size.
+    normalize : {"source", "trace", "none"}
+        ``source``: divide each map by its value at the landmark,
+        ``k_t(p, x) / k_t(p, p)`` (dimensionless, 1 at the landmark, robust
+        to scale and resolution); ``trace``: divide by the heat trace;
+        ``none``: raw kernels as in Eq. 8.
+
+    Returns
+    -------
+    p2p_21 : (n2,) int64
+    """
+    pr = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if len(pr) == 0:
+        raise InvalidArgumentError("pairs is empty")
+    if isinstance(times, (tuple, list)) and len(times) == 2 and np.ndim(times[0]) == 1:
+        t1, t2 = times
+    else:
+        t1 = t2 = times
+    if normalize not in ("source", "trace", "none"):
+        raise InvalidArgumentError(f"normalize must be source, trace or none, got {normalize!r}")
+    scaled = normalize == "trace"
+    h1 = heat_kernel_maps(evals1, evecs1, pr[:, 0], t1, scaled=scaled)
+    h2 = heat_kernel_maps(evals2, evecs2, pr[:, 1], t2, scaled=scaled)
+    if h1.shape[1] != h2.shape[1]:
+        raise InvalidArgumentError("times1 and times2 must have the same length")
+    if normalize == "source":
+        nt = h1.shape[1] // len(pr)
+        src1 = np.repeat(pr[:, 0], nt)
+        src2 = np.repeat(pr[:, 1], nt)
+        h1 = h1 / h1[src1, np.arange(h1.shape[1])][None, :]
+        h2 = h2 / h2[src2, np.arange(h2.shape[1])][None, :]
+    return nearest_neighbors(h1, h2)

@@ -1,0 +1,63 @@
+import numpy as np
+import pytest
+
+from ilc.datasets import example_collection
+from ilc.evaluation import landmark_pair_correct
+from ilc.matching import (
+    LandmarkCandidates,
+    _orientation_cost,
+    landmark_candidates,
+    match_candidates,
+    match_landmarks,
+)
+from ilc.shape import Shape
+
+
+@pytest.fixture(scope="module")
+def example():
+    col = example_collection()
+    return col, col.shape("tr_reg_000"), col.shape("tr_reg_001")
+
+
+def test_orientation_cue_separates_a_mirror():
+    rng = np.random.default_rng(0)
+    theta = rng.uniform(-np.pi, np.pi, (1, 4, 4))
+    rotated = theta + rng.uniform(-np.pi, np.pi, (1, 4, 1))  # one rotation per landmark
+    assert _orientation_cost(theta, rotated)[0] < 1e-9
+    assert _orientation_cost(-theta, rotated, sign=-1.0)[0] < 1e-9
+    assert _orientation_cost(theta, -rotated)[0] > 0.1  # a reflection is not a rotation
+
+
+def test_identical_candidates_match_themselves(example):
+    _, a, _ = example
+    ca = landmark_candidates(a, n=6)
+    hyps = match_candidates(ca, ca, 3, 5, top=3)
+    best = hyps[0]
+    np.testing.assert_array_equal(best.pairs[:, 0], best.pairs[:, 1])
+    assert len(best.pairs) == 5
+    assert best.cues["orientation"] < 1e-6
+
+
+def test_mirrored_copy_is_not_matched_to_itself(example):
+    """On a mirror image, the identity assignment keeps distances but reverses orientation."""
+    _, a, _ = example
+    mirror = Shape(a.vertices * [-1, 1, 1], a.faces[:, ::-1])
+    ca = landmark_candidates(a, n=6)
+    cm = landmark_candidates(mirror, indices=ca.indices)
+    slots = np.stack([np.arange(5), np.arange(5)], axis=1)[None]
+    from ilc.matching import score_assignments
+
+    _, cues = score_assignments(ca, cm, slots)
+    assert cues["geodesic"][0] < 0.01  # distances cannot tell
+    assert cues["orientation"][0] > cues["orientation_mirror"][0] + 0.05  # orientation can
+
+
+def test_match_landmarks_on_example_pair(example):
+    col, a, b = example
+    m = match_landmarks(a, b)
+    assert m.pairs.shape[1] == 2 and len(m.pairs) >= 3
+    assert len(set(m.pairs[:, 0])) == len(m.pairs) and len(set(m.pairs[:, 1])) == len(m.pairs)
+    right = landmark_pair_correct(a, b, m.pairs, col.correspondence("tr_reg_000"), col.correspondence("tr_reg_001"), 0.1)
+    assert right.mean() >= 0.75
+    assert np.all((m.pair_confidence >= 0) & (m.pair_confidence <= 1))
+    assert len(m.hypotheses) >= 2 and m.hypotheses[0].cost <= m.hypotheses[1].cost

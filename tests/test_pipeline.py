@@ -1,0 +1,73 @@
+import numpy as np
+import pytest
+
+from ilc.datasets import example_collection
+from ilc.errors import InvalidArgumentError
+from ilc.evaluation import GroundTruthDistances, landmark_pair_correct, map_error
+from ilc.pipeline import correspond
+
+
+@pytest.fixture(scope="module")
+def example():
+    col = example_collection()
+    return col, col.shape("tr_reg_000"), col.shape("tr_reg_001")
+
+
+@pytest.fixture(scope="module")
+def auto(example):
+    _, a, b = example
+    return correspond(a, b)
+
+
+def _map_error(col, point_map, cache_dir):
+    b = col.shape("tr_reg_001")
+    gt = GroundTruthDistances(b, col.correspondence("tr_reg_001"), "example-tr_reg_001", cache_dir)
+    return 100 * map_error(point_map, col.correspondence("tr_reg_000"), gt)
+
+
+def test_auto_map_is_accurate_and_complete(example, auto, tmp_path_factory):
+    col, a, b = example
+    assert auto.point_map.shape == (a.n_vertices,)
+    assert auto.point_map.min() >= 0 and auto.point_map.max() < b.n_vertices
+    err = _map_error(col, auto.point_map, tmp_path_factory.mktemp("gt"))
+    assert err < 3.0  # x100 sqrt(area); measured ~1.8 on this pair
+    assert set(auto.timings) >= {"spectra", "landmarks", "init", "verification", "refine"}
+    assert auto.hypothesis in {h["name"] for h in auto.hypotheses}
+    assert 0 <= auto.energy["flipped"] < 0.3
+
+
+def test_returned_landmark_pairs_are_right(example, auto):
+    col, a, b = example
+    ok = landmark_pair_correct(a, b, auto.landmark_pairs, col.correspondence("tr_reg_000"),
+                               col.correspondence("tr_reg_001"), 0.1)
+    assert len(ok) >= 4 and ok.mean() >= 0.8
+
+
+def test_rank_order_landmarks_are_worse_than_auto(example, auto, tmp_path_factory):
+    col, a, b = example
+    rank = correspond(a, b, landmarks="rank")
+    d = tmp_path_factory.mktemp("gt2")
+    assert _map_error(col, rank.point_map, d) > _map_error(col, auto.point_map, d)
+
+
+@pytest.mark.parametrize("method", ["icp", "fmap", "fast_zoomout", "hkm"])
+def test_other_methods_run_and_map_sensibly(example, method, tmp_path_factory):
+    col, a, b = example
+    vts_a, vts_b = col.correspondence("tr_reg_000"), col.correspondence("tr_reg_001")
+    pairs = np.stack([vts_a[[100, 1500, 2500, 3500, 4500]], vts_b[[100, 1500, 2500, 3500, 4500]]], axis=1)
+    corr = correspond(a, b, method=method, landmarks=pairs)
+    assert corr.hypothesis == "given"
+    err = _map_error(col, corr.point_map, tmp_path_factory.mktemp("gt3"))
+    assert err < 12.0, (method, err)
+
+
+def test_bad_arguments(example):
+    _, a, b = example
+    with pytest.raises(InvalidArgumentError):
+        correspond(a, b, method="magic")
+    with pytest.raises(InvalidArgumentError):
+        correspond(a, b, landmarks="sometimes")
+    with pytest.raises(InvalidArgumentError):
+        correspond(a, b, landmarks=np.array([[0, b.n_vertices + 5]]))
+    with pytest.raises(InvalidArgumentError):
+        correspond(a, b, method="hkm", landmarks="none")
