@@ -93,3 +93,86 @@ def test_bad_input_leaves_existing_output_alone(tmp_path):
 def test_help_lists_commands():
     r = runner.invoke(app, ["--help"])
     assert r.exit_code == 0 and "landmarks" in r.stdout
+
+
+# ------------------------------------------------------------------ match / demo
+
+
+def _example_paths():
+    from ilc.datasets import example_collection
+
+    col = example_collection()
+    return col.mesh_path("tr_reg_000"), col.mesh_path("tr_reg_001")
+
+
+def test_match_json_map_file_and_pictures(tmp_path):
+    src, tgt = _example_paths()
+    out = tmp_path / "map.txt"
+    png, page = tmp_path / "m.png", tmp_path / "m.html"
+    r = runner.invoke(app, ["match", str(src), str(tgt), "-o", str(out), "--json", "--render", str(png), "--html", str(page)])
+    assert r.exit_code == 0, r.output
+    res = json.loads(r.stdout)
+    for key in ("landmark_pairs", "confidence", "hypothesis", "seconds", "timings"):
+        assert key in res
+    lines = out.read_text().split()
+    assert len(lines) == 4999 and all(0 <= int(x) < 5000 for x in lines)
+    assert len(res["landmark_pairs"]) >= 3
+    assert png.stat().st_size > 10000 and page.stat().st_size > 10000
+
+
+def test_match_with_landmark_file(tmp_path):
+    from ilc.datasets import example_collection
+
+    col = example_collection()
+    va, vb = col.correspondence("tr_reg_000"), col.correspondence("tr_reg_001")
+    lm = tmp_path / "pairs.txt"
+    lm.write_text("".join(f"{va[k]} {vb[k]}\n" for k in (100, 1500, 2500, 3500, 4500)))
+    src, tgt = _example_paths()
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--landmarks", str(lm), "--method", "icp", "--json"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["hypothesis"] == "given"
+    lm.write_text("1 2 3\n")
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--landmarks", str(lm)])
+    assert r.exit_code == 2 and "two integers" in r.stderr
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--method", "magic"], "unknown method"),
+    (["--landmarks", "nope.txt"], "file not found"),
+])
+def test_match_bad_options(tmp_path, args, message):
+    src, tgt = _example_paths()
+    out = tmp_path / "map.txt"
+    r = runner.invoke(app, ["match", str(src), str(tgt), "-o", str(out), *args])
+    assert r.exit_code == 2 and message in r.stderr
+    assert not out.exists()
+
+
+def test_match_bad_target_exit_2(tmp_path):
+    src, _ = _example_paths()
+    bad = tmp_path / "bad.off"
+    bad.write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n1 1 inf\n3 0 1 2\n")
+    out = tmp_path / "map.txt"
+    proc = subprocess.run([sys.executable, "-m", "ilc.cli", "match", str(src), str(bad), "-o", str(out)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "NaN or infinite" in proc.stderr
+    assert "Traceback" not in proc.stderr and not out.exists()
+
+
+def test_landmarks_render_and_html(star_file, tmp_path):
+    png, page = tmp_path / "l.png", tmp_path / "l.html"
+    r = runner.invoke(app, ["landmarks", str(star_file), "--render", str(png), "--html", str(page), "--quiet"])
+    assert r.exit_code == 0, r.output
+    assert png.stat().st_size > 5000 and "<canvas" in page.read_text()
+
+
+def test_demo_writes_everything(tmp_path):
+    out = tmp_path / "demo"
+    r = runner.invoke(app, ["demo", "--out", str(out), "--quiet"])
+    assert r.exit_code == 0, r.output
+    names = {p.name for p in out.iterdir()}
+    for f in ("map.txt", "map.png", "map_checker.png", "map.html", "error_curve.png", "summary.json",
+              "tr_reg_000.landmarks.png", "tr_reg_001.landmarks.txt"):
+        assert f in names
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["mean_error_x100"] < 3.0 and summary["flipped"] is False

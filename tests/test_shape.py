@@ -122,3 +122,14 @@ def test_check_vertex(sphere_shape):
         sphere_shape.check_vertex(sphere_shape.n_vertices)
     with pytest.raises(InvalidArgumentError):
         sphere_shape.check_vertex(1.5)
+
+
+def test_eigenvalue_count_by_inertia(sphere_shape):
+    from ilc.spectral.basis import eigenvalues_below
+
+    L, M = sphere_shape.laplacian
+    evals, _ = sphere_shape.eigenbasis(30)
+    # 1 + 3 + 5 + 7 + 9 = 25 eigenvalues of the unit sphere lie below ~20 (l(l+1) for l <= 4)
+    assert eigenvalues_below(L, M, 0.5 * (evals[24] + evals[25])) == 25
+    # and the basis of 30 holds every copy of each multiple eigenvalue (none skipped)
+    np.testing.assert_allclose(evals[9:16], 12.0, rtol=0.05)

@@ -28,10 +28,27 @@ def laplacian_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, seed: int = 0):
     v0 = np.random.default_rng(seed).standard_normal(n)
     # shift-invert around a small negative sigma: L - sigma M is positive definite
     sigma = -1e-8 * abs(L.diagonal()).mean()
-    # ARPACK's default subspace (2k + 1) is kept: a smaller one (1.5 k) is ~25 % faster at
-    # k = 100 but skipped eigenvalues of multiplicity 5 on an icosphere (measured)
-    evals, evecs = sla.eigsh(L, k=k, M=M, sigma=sigma, which="LM", v0=v0)
+    # A Krylov subspace of 1.5 k (ARPACK's default is 2k + 1) is 25-60 % faster at k = 100,
+    # but it can skip copies of a multiple eigenvalue (it did on an icosphere). Sylvester's
+    # law of inertia tells: the number of negative pivots of L - s M is the number of
+    # eigenvalues below s. If more lie below the largest one found than were found,
+    # solve again with the default subspace.
+    ncv = min(n - 1, max(k + 20, int(1.5 * k)))
+    evals, evecs = sla.eigsh(L, k=k, M=M, sigma=sigma, which="LM", v0=v0, ncv=ncv)
+    top = float(np.max(evals))
+    if ncv < min(n - 1, 2 * k + 1) and eigenvalues_below(L, M, top + 1e-6 * abs(top) + 1e-12) > k:
+        evals, evecs = sla.eigsh(L, k=k, M=M, sigma=sigma, which="LM", v0=v0)
     order = np.argsort(evals)
     evals, evecs = evals[order], evecs[:, order]
     evals[0] = max(evals[0], 0.0)
     return evals, evecs
+
+
+def eigenvalues_below(L: sp.spmatrix, M: sp.spmatrix, s: float) -> int:
+    """Number of eigenvalues of ``L phi = lambda M phi`` below ``s`` (Sylvester's law of inertia).
+
+    Counts the negative pivots of a symmetric (diagonal-pivoting) LU factorisation of ``L - s M``.
+    """
+    A = (L - s * M).tocsc()
+    lu = sla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    return int(np.count_nonzero(lu.U.diagonal() < 0))

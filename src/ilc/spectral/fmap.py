@@ -68,6 +68,12 @@ def _mass_diag(M, n: int) -> np.ndarray:
     return d
 
 
+def _rms(D, m) -> np.ndarray:
+    """Root mean square of each column over the surface, zero columns as 1."""
+    r = np.sqrt(np.maximum(m @ (D * D), 0.0) / m.sum())
+    return np.where(r > 0, r, 1.0)
+
+
 def project(func, evecs, M) -> np.ndarray:
     """Coefficients ``Phi^T M f`` of functions in an M-orthonormal basis.
 
@@ -297,6 +303,10 @@ def _build_problem(desc1, desc2, evals1, evecs1, M1, evals2, evecs2, M2, k1, k2,
         raise InvalidArgumentError(f"desc_weights must be {p} non-negative numbers")
     m1, m2 = _mass_diag(M1, n1), _mass_diag(M2, n2)
     phi1, phi2 = evecs1[:, :k1], evecs2[:, :k2]
+    # each column to unit RMS on its shape (sqrt(int f^2 / area) = 1): a descriptor and
+    # its transfer then have the same coefficients under C12 whatever the shapes' sizes
+    D1 = D1 / _rms(D1, m1)[None, :]
+    D2 = D2 / _rms(D2, m2)[None, :]
     A = phi1.T @ (m1[:, None] * D1)  # (k1, p)
     B = phi2.T @ (m2[:, None] * D2)  # (k2, p)
     mask = laplacian_mask(evals1[:k1], evals2[:k2], m1.sum(), m2.sum(), kind=lap_mask)
@@ -322,7 +332,11 @@ def _build_problem(desc1, desc2, evals1, evecs1, M1, evals2, evecs2, M2, k1, k2,
             raise InvalidArgumentError(
                 f"orient_ops must be stacks (q, >=k1, >=k1) and (q, >=k2, >=k2), got {O1.shape}, {O2.shape}"
             )
+        # each stack to unit Frobenius norm: the operators scale like 1 / area and with the
+        # descriptor values, and the commutativity of the true map does not depend on either
         O1, O2 = O1[:, :k1, :k1], O2[:, :k2, :k2]
+        O1 = O1 / max(np.linalg.norm(O1), 1e-300)
+        O2 = O2 / max(np.linalg.norm(O2), 1e-300)
         if orient_weights is not None:
             u = np.asarray(orient_weights, dtype=np.float64).ravel()
         elif O1.shape[0] == p:

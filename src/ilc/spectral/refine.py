@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InvalidArgumentError
-from .convert import fmap_from_pointmap, nearest_neighbors, pointmap_from_fmap
+from .convert import area_ratio, fmap_from_pointmap, nearest_neighbors, pointmap_from_fmap
 from .descriptors import heat_kernel_maps
 
 __all__ = [
@@ -42,8 +42,10 @@ def icp_refine(C12, evecs1, evecs2, n_iter: int = 10, M2=None, tol: float = 1e-1
     """Spectral ICP (Ovsjanikov et al. 2012): alternate a point map and the nearest orthonormal map.
 
     Each iteration: ``p2p_21 = NN(C12)``, ``C = fmap_from_pointmap(p2p_21)``,
-    then ``C12 = U V^T`` from the SVD of ``C`` (the nearest orthonormal
-    matrix: the map of an area-preserving isometry is orthonormal).
+    then ``C12 = sqrt(r) U V^T`` from the SVD of ``C``: the nearest
+    orthonormal matrix (the map of an isometry between unit-area shapes),
+    times ``sqrt(r)``, ``r = area2 / area1`` read off the constant first
+    eigenvectors (:func:`ilc.spectral.convert.area_ratio`).
 
     Parameters
     ----------
@@ -63,10 +65,11 @@ def icp_refine(C12, evecs1, evecs2, n_iter: int = 10, M2=None, tol: float = 1e-1
     """
     C = np.asarray(C12, dtype=np.float64)
     k2, k1 = C.shape
+    scale = np.sqrt(area_ratio(evecs1, evecs2))
     for _ in range(int(n_iter)):
         p2p = pointmap_from_fmap(C, evecs1, evecs2)
-        C_new = _orthogonalize(fmap_from_pointmap(p2p, evecs1, evecs2, M2, k1, k2))
-        delta = np.linalg.norm(C_new - C) / np.sqrt(min(k1, k2))
+        C_new = scale * _orthogonalize(fmap_from_pointmap(p2p, evecs1, evecs2, M2, k1, k2))
+        delta = np.linalg.norm(C_new - C) / (scale * np.sqrt(min(k1, k2)))
         C = C_new
         if delta < tol:
             break
