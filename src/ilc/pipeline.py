@@ -39,7 +39,7 @@ METHODS = ("zoomout", "fast_zoomout", "icp", "fmap", "hkm")
 class PipelineConfig:
     """Parameters of :func:`correspond` (defaults: the benchmarked pipeline)."""
 
-    k_init: int = 30
+    k_init: int = 20
     k_verify: int = 50
     k_final: int = 100
     zoomout_step: int = 5
@@ -50,7 +50,7 @@ class PipelineConfig:
     landmark_weight: float = 10.0
     w_lap: float = 1e-3
     w_orient: float = 1.0
-    w_dcomm: float = 0.0
+    w_dcomm: float = 1.0
     n_hypotheses: int = 3
     n_candidates: int = 7
     probe_samples: int = 20

@@ -164,16 +164,19 @@ def pointmap_from_fmap(C12, evecs1, evecs2, method: str = "auto") -> np.ndarray:
     return nearest_neighbors(emb1, emb2, method)
 
 
-def pointmap_12_from_fmap(C12, evecs1, evecs2, method: str = "auto", adjoint: bool = False) -> np.ndarray:
+def pointmap_12_from_fmap(C12, evecs1, evecs2, method: str = "auto", adjoint: bool = True) -> np.ndarray:
     """Forward point map ``p2p_12`` (source -> target) from ``C12``.
 
-    Default: the embedding of :func:`pointmap_from_fmap` queried the other
-    way, ``p2p_12[x] = argmin_y || C12 Phi1[x, :k1]^T - r Phi2[y, :k2] ||``:
-    the image of the delta at ``x`` is matched to the target delta it is
-    closest to. With ``adjoint=True``, the transpose is used as the map
-    back, ``C21 = C12^T / r`` (exact for a scaled isometry, where
+    ``adjoint=True`` (default): the transpose serves as the map back,
+    ``C21 = C12^T / r`` (exact for a scaled isometry, where
     ``C12 = sqrt(r) Q`` with ``Q`` orthonormal), and
-    ``p2p_12[x] = argmin_y || Phi1[x, :k1] - Phi2[y, :k2] C12 ||``.
+    ``p2p_12[x] = argmin_y || Phi1[x, :k1] - Phi2[y, :k2] C12 ||``: each
+    source vertex goes to the target vertex whose pulled-back (smoothed)
+    source coordinates are closest to its own.
+    ``adjoint=False``: the embedding of :func:`pointmap_from_fmap` queried the
+    other way, ``p2p_12[x] = argmin_y || C12 Phi1[x, :k1]^T - r Phi2[y, :k2] ||``.
+    After ZoomOut 20 -> 100 on 9 FAUST_r pairs the adjoint was a little more
+    accurate on 8 of them (mean error x100 2.18 vs 2.24).
 
     Returns
     -------
