@@ -50,7 +50,7 @@ def main():
         t_ilc = time.perf_counter() - t
 
         t = time.perf_counter()
-        m_src, m_tgt = TriMesh(str(pa)), TriMesh(str(pb))
+        m_src, m_tgt = TriMesh.load(str(pa)), TriMesh.load(str(pb))
         model = FunctionalMapping(m_tgt, m_src)  # p2p_21: source -> target
         model.preprocess(n_descr=100, descr_type="WKS", subsample_step=5, k_process=200, verbose=False)
         model.fit(K=(20, 20), w_descr=1.0, w_lap=1e-3, w_dcomm=1.0, w_orient=1.0, verbose=False)

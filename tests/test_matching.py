@@ -4,7 +4,6 @@ import pytest
 from ilc.datasets import example_collection
 from ilc.evaluation import landmark_pair_correct
 from ilc.matching import (
-    LandmarkCandidates,
     _orientation_cost,
     landmark_candidates,
     match_candidates,

@@ -306,7 +306,7 @@ def demo(
     """Run ilc on the two FAUST_r shapes shipped with it and write pictures, a page and the error."""
     with _errors():
         from .datasets import example_collection
-        from .evaluation import GroundTruthDistances, is_flipped, map_error
+        from .evaluation import GroundTruthDistances, is_flipped
         from .io import dumps_json, write_indices, write_text_atomic
         from .landmarks import ordered_landmarks
         from .pipeline import correspond

@@ -176,6 +176,16 @@ def _init_fmap(target, source, st, ss, pairs, cfg: PipelineConfig, orient_cache:
     )
 
 
+def _refine_samples(shape: Shape, n: int, seed: int) -> np.ndarray:
+    """Euclidean farthest-point samples of a shape, computed once per (n, seed) and kept on it."""
+    from .spectral.refine import farthest_point_sampling
+
+    cache = shape.__dict__.setdefault("_refine_samples", {})
+    if (n, seed) not in cache:
+        cache[(n, seed)] = np.sort(farthest_point_sampling(shape.vertices, n, seed))
+    return cache[(n, seed)]
+
+
 def _pairs_from_map(source, target, point_map, source_landmarks, target_candidates):
     """Source landmarks and their images; confidence from agreement with a target candidate."""
     from .geodesics import geodesic_distance
@@ -345,7 +355,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 # iterations on a sample of 2000 source vertices against all target vertices,
                 # the final map on every vertex: same error (measured), ~2x faster
                 return fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_final, step=cfg.zoomout_step,
-                                    n_samples=cfg.refine_samples, seed=seed, vertices2=source.vertices)
+                                    samples=_refine_samples(source, cfg.refine_samples, seed))
             return zoomout(C, st.evecs, ss.evecs, ss.mass, cfg.k_final, step=cfg.zoomout_step)
         if method == "fast_zoomout":
             return fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_final, step=cfg.zoomout_step,

@@ -48,7 +48,6 @@ import os
 import re
 import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -804,20 +803,10 @@ class RenderResult:
 
 
 def _atomic_savefig(fig, path: Path) -> None:
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise ShapeFileError(f"output folder does not exist: {directory}")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp.png", dir=directory)
-    os.close(fd)
-    try:
+    from .io import atomic_output
+
+    with atomic_output(path, suffix=".tmp.png") as tmp:
         fig.savefig(tmp, format="png", dpi=100, facecolor="white")
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def _check_path(path) -> Path:

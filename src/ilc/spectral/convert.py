@@ -61,8 +61,9 @@ def nearest_neighbors(database, queries, method: str = "auto") -> np.ndarray:
     queries : (q, d) array
     method : {"auto", "gemm", "kdtree"}
         ``gemm``: brute force in float32 by blocks, using
-        ``|a - b|^2 = |b|^2 - 2 a.b + |a|^2`` (one GEMM per block of queries,
-        with ``|b|^2`` folded in as an extra coordinate, then ``argmin``).
+        ``|a - b|^2 = |a|^2 - 2 (a.b - |b|^2 / 2)``: one GEMM per block of
+        queries, with ``-|b|^2 / 2`` folded in as an extra coordinate, then
+        ``argmax`` per row (``|a|^2`` does not change the winner).
         Exact up to float32 rounding: near-ties may resolve differently
         from a float64 search. ``kdtree``: scipy cKDTree, exact.
         ``auto`` uses the tree only for d <= 6.
@@ -88,9 +89,10 @@ def nearest_neighbors(database, queries, method: str = "auto") -> np.ndarray:
     n, d = db.shape
     # centre both sets on the database mean: smaller numbers, less float32 cancellation
     centre = db.mean(axis=0)
+    dbc = db - centre
     b = np.empty((n, d + 1), dtype=np.float32)
-    b[:, :d] = db - centre
-    b[:, d] = -0.5 * np.einsum("ij,ij->i", b[:, :d], b[:, :d])
+    b[:, :d] = dbc
+    b[:, d] = -0.5 * np.einsum("ij,ij->i", dbc, dbc)
     a = np.empty((len(qs), d + 1), dtype=np.float32)
     a[:, :d] = qs - centre
     a[:, d] = 1.0

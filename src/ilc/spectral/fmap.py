@@ -18,23 +18,38 @@ multiplicative operators ``G_j = Phi^T M diag(desc[:, j]) Phi`` (Nogneng &
 Ovsjanikov 2017) and the orientation operators ``O_j`` of
 :func:`ilc.spectral.operators.spectral_orientation_operators` (Ren et al. 2018).
 
-Normalisation: every ``tau`` is the expected value of its term for a random
-orthonormal ``C`` (Haar), so each term is ~1 for an uninformative map and the
-weights are relative importances that mean the same on any pair of shapes,
-whatever the descriptor scale, count or the eigenbasis size. The Laplacian
-mask is computed on area-normalised eigenvalues (``lambda * area``), so a
-global rescaling of either shape changes nothing.
+Normalisation, so that the weights mean the same on any pair of shapes:
 
-Solvers (measured single-threaded on a 5k-vertex FAUST_r pair, k1 = k2 = 30):
-descriptor + Laplacian terms only decouple into ``k2`` independent
-``k1 x k1`` solves (~0.3 ms). With operator terms the energy is still an
-exact linear least-squares problem in ``vec(C)``: assembling its
+* each descriptor column is first scaled to unit RMS on its shape
+  (``int f^2 / area = 1``): a descriptor and its transfer then have equal
+  coefficients under the true ``C12`` whatever the sizes of the shapes, and
+  the descriptors need no normalisation beforehand;
+* each orientation stack is scaled to unit Frobenius norm (the operators
+  scale like 1 / area and with the descriptor values);
+* the Laplacian mask is computed on area-normalised eigenvalues
+  (``lambda * area``);
+* every ``tau`` is the expected value of its term for a random orthonormal
+  ``C`` (Haar), so each term is ~1 for an uninformative map and the weights
+  are relative importances, whatever the descriptor count or basis size.
+
+Weights in this normalisation are *not* pyFM's: pyFM's ``w_lap = 1e-3``
+corresponds to a much stronger Laplacian term there. Measured on 9 FAUST_r
+test pairs (WKS, 20 x 20, ZoomOut 20 -> 100): ``w_lap`` 0.1-1 (default 0.1)
+and ``w_orient`` 1-3 work best; ``w_lap = 1e-3`` makes the Laplacian term
+negligible.
+
+Solvers (measured single-threaded on a 5k-vertex FAUST_r pair, k1 = k2 = 30,
+70 descriptors): descriptor + Laplacian terms only decouple into ``k2``
+independent ``k1 x k1`` solves (~3 ms). With operator terms the energy is
+still an exact linear least-squares problem in ``vec(C)``: assembling its
 ``(k1 k2)^2`` normal equations from Kronecker sums (one GEMM over the
-descriptors) and a Cholesky solve takes ~25 ms at k = 30, against
-~60-250 ms for L-BFGS-B with the analytic gradient to pyFM's tolerances
-(hundreds of iterations, and it stops short of the optimum). The dense solve
-grows like ``k^6`` and L-BFGS like ``k^3`` per iteration, so ``solver="auto"``
-uses the normal equations up to ``k1 * k2 <= 2500`` (k = 50, ~0.2 s) and L-BFGS above.
+descriptors) and a Cholesky solve takes 25 ms with the orientation term and
+60 ms with descriptor commutativity (building the multiplicative operators
+included), against 0.28 s and 0.50 s for L-BFGS-B with the analytic gradient
+run to the same energy (to 1e-7). The dense solve grows like ``k^6`` and
+still wins at k = 40 (0.10 s vs 0.89 s) and k = 50 (0.29 s vs 1.9 s), so
+``solver="auto"`` uses it up to ``k1 * k2 <= 3600`` (k = 60, a 100 MB
+matrix) and L-BFGS-B above.
 """
 
 from __future__ import annotations
@@ -44,6 +59,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ..errors import InvalidArgumentError
+from .convert import basis_area
 
 __all__ = [
     "fit_functional_map",
@@ -53,7 +69,7 @@ __all__ = [
     "project",
 ]
 
-_DENSE_LIMIT = 2500  # k1 * k2 up to which the normal equations are solved directly
+_DENSE_LIMIT = 3600  # k1 * k2 up to which the normal equations are solved directly
 
 
 # ----------------------------------------------------------------- helpers
@@ -97,11 +113,21 @@ def project(func, evecs, M) -> np.ndarray:
 def laplacian_mask(evals1, evals2, area1: float = 1.0, area2: float = 1.0, kind: str = "resolvent", gamma: float = 0.5):
     """Penalty ``mask[r, c]`` on ``C[r, c]`` from the Laplacian commutativity term.
 
-    ``kind="squared"``: ``(lambda1_c - lambda2_r)^2`` (``||C L1 - L2 C||^2``
-    exactly). ``kind="resolvent"`` (Ren et al. 2019): the same commutativity
-    with the bounded resolvent ``(L^gamma - i)^-1`` in place of ``L``, which
-    does not blow up with the frequency. Eigenvalues are first made
-    dimensionless (``lambda * area``) and then divided by their joint maximum.
+    Eigenvalues are first made dimensionless (``lambda * area``) and divided
+    by their joint maximum. ``kind="squared"``: ``(lambda1_c - lambda2_r)^2``,
+    i.e. ``||C L1 - L2 C||^2`` on those eigenvalues. ``kind="resolvent"``
+    (Ren et al. 2019): the same commutativity with the bounded resolvent
+    ``(L^gamma - i)^-1`` in place of ``L``, which does not blow up with the
+    frequency.
+
+    Parameters
+    ----------
+    evals1 : (k1,) array
+    evals2 : (k2,) array
+    area1, area2 : float
+        Surface areas (the sums of the vertex areas).
+    kind : {"resolvent", "squared"}
+    gamma : float in (0, 1]
 
     Returns
     -------
@@ -175,9 +201,10 @@ class _Problem:
         e = 0.0
         g = np.zeros_like(C)
         if self.mu_desc > 0:
-            r = (C @ self.A - self.B) * self.w[None, :]
-            e += self.mu_desc * float(np.sum(r * (C @ self.A - self.B)))
-            g += 2 * self.mu_desc * r @ self.A.T
+            R = C @ self.A - self.B
+            Rw = R * self.w[None, :]
+            e += self.mu_desc * float(np.sum(Rw * R))
+            g += 2 * self.mu_desc * Rw @ self.A.T
         if self.mu_lap > 0:
             e += self.mu_lap * float(np.sum(self.mask * C * C))
             g += 2 * self.mu_lap * self.mask * C
@@ -358,11 +385,6 @@ def _constant_column(evecs1, m1, evecs2, m2, k2) -> np.ndarray:
     return col
 
 
-def _is_constant(vec, m) -> bool:
-    mean = np.dot(m, vec) / m.sum()
-    return bool(np.sqrt(np.dot(m, (vec - mean) ** 2) / m.sum()) < 1e-6 * max(abs(mean), 1e-300))
-
-
 def fit_functional_map(
     desc1,
     desc2,
@@ -392,8 +414,8 @@ def fit_functional_map(
     Parameters
     ----------
     desc1 : (n1, p) array
-        Descriptors on the source (e.g. WKS, heat kernel maps), ideally each
-        column normalised (:func:`ilc.spectral.descriptors.normalize_descriptors`).
+        Descriptors on the source (e.g. WKS, heat kernel maps), any scale:
+        each column is scaled to unit RMS internally.
     desc2 : (n2, p) array
         The same descriptors on the target, column for column.
     evals1, evecs1 : (K1,), (n1, K1) arrays
@@ -403,7 +425,8 @@ def fit_functional_map(
     k1, k2 : int
         Basis sizes used.
     w_desc, w_lap, w_dcomm, w_orient : float >= 0
-        Relative weights of the four terms (each normalised to ~1 at a random map).
+        Relative weights of the four terms (each normalised to ~1 at a random
+        map; see the module docstring for the values that work).
     orient_ops : tuple (O1, O2), optional
         Orientation operators of the descriptors on each shape, stacks
         (q, >=k1, >=k1) and (q, >=k2, >=k2), from
@@ -424,7 +447,7 @@ def fit_functional_map(
         when both first eigenvectors are constant.
     solver : {"auto", "rowwise", "dense", "lbfgs"}
         ``auto``: row-wise closed form when only the descriptor and Laplacian
-        terms are on, the normal equations up to k1*k2 = 2500, else L-BFGS-B.
+        terms are on, the normal equations up to k1*k2 = 3600, else L-BFGS-B.
     x0 : (k2, k1) array, optional
         Start of L-BFGS-B (zeros by default); ignored by the exact solvers.
 
@@ -440,7 +463,7 @@ def fit_functional_map(
                                w_desc, w_lap, w_dcomm, w_orient, orient_ops, desc_weights,
                                orient_weights, lap_mask)
     fixed = None
-    if fix_constant and _is_constant(evecs1[:, 0], m1) and _is_constant(evecs2[:, 0], m2):
+    if fix_constant and basis_area(evecs1) is not None and basis_area(evecs2) is not None:
         fixed = _constant_column(evecs1, m1, evecs2, m2, k2)
     if solver == "auto":
         if not P.ops:

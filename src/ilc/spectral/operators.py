@@ -193,9 +193,10 @@ def spectral_orientation_operators(
     ``<n x grad f, grad g> = sum_cyclic (f_a g_b - f_b g_a) / (2 area)``, so
     with the ``area / 3`` lumping the areas cancel and ``O^f`` is linear in
     the vertex values of ``f``: ``O^f_ij = sum_u f_u T_uij`` with a tensor
-    ``T`` built face by face. Cost ``O(n p k^2)`` (one GEMM per row ``i``):
-    ~30 ms per shape for p = 70, k = 30, n = 5k, single-threaded, 5x faster
-    than going through per-face gradients.
+    ``T`` built face by face. Cost ``O(n p k^2)`` (one sparse product and one
+    GEMM per row ``i``, half of them on a closed surface, where the operator
+    is exactly antisymmetric): ~50 ms per shape for p = 70, k = 30, n = 5k,
+    single-threaded, against ~150 ms through per-face gradients (pyFM's route).
     """
     v, f = _mesh(vertices, faces)
     phi = np.asarray(evecs, dtype=np.float64)
@@ -217,6 +218,13 @@ def spectral_orientation_operators(
     return -out if reversing else out
 
 
+def _is_closed(f) -> bool:
+    """Whether every edge is shared by exactly two faces (no boundary)."""
+    e = np.sort(f[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    _, counts = np.unique(e[:, 0] * (int(f.max()) + 1) + e[:, 1], return_counts=True)
+    return bool(np.all(counts == 2))
+
+
 def _orientation_ops_linear(f, n, phi, D, face_sign):
     m, k, p = len(f), phi.shape[1], D.shape[1]
     P = phi[f]  # (m, 3, k) basis values at the corners
@@ -230,10 +238,19 @@ def _orientation_ops_linear(f, n, phi, D, face_sign):
     S3 = np.ascontiguousarray(np.tile(S, (3, 1)).T)  # (k, 3m)
     cols, indptr = B.indices, B.indptr
     DT = np.ascontiguousarray(D.T)
-    out = np.empty((p, k, k))
+    out = np.zeros((p, k, k))
+    # The lumped form is the exact P1 Galerkin integral (grad phi_j is constant on a face),
+    # and n x grad f is weakly divergence-free, so on a closed surface the operator is exactly
+    # antisymmetric: compute the upper triangle only (half the work).
+    closed = face_sign is None and _is_closed(f)
     for i in range(k):
+        j0 = i + 1 if closed else 0
+        if j0 >= k:
+            continue
         Bi = sp.csr_matrix((S3[i][cols], cols, indptr), shape=B.shape)
-        out[:, i, :] = DT @ (Bi @ E)  # T_i (n, k) contracted with the descriptors
+        out[:, i, j0:] = DT @ (Bi @ E)[:, j0:]  # T_i (n, k) contracted with the descriptors
+    if closed:
+        out -= out.transpose(0, 2, 1)
     return out
 
 
