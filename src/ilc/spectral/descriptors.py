@@ -10,7 +10,9 @@ Scale: eigenvalues scale like 1 / area, so a time given in absolute units
 means different things on shapes of different size. :func:`default_hks_times`
 and :func:`relative_times` express times relative to the spectrum (multiples
 of ``1 / lambda_1``), which makes a descriptor computed with the same
-*relative* times comparable across shapes of different area.
+*relative* times comparable across shapes of different area, up to a global
+``1 / area`` factor that :func:`normalize_descriptors` (or the internal
+normalisation of :func:`ilc.spectral.fmap.fit_functional_map`) removes.
 """
 
 from __future__ import annotations
@@ -121,8 +123,10 @@ def hks(evals, evecs, times, scaled: bool = True) -> np.ndarray:
         Diffusion times, length^2 (see :func:`default_hks_times`).
     scaled : bool
         Divide each column by the heat trace ``sum_i exp(-lambda_i t)``
-        (over the non-constant modes used), which removes the dependence on
-        the overall scale of the shape for relative times.
+        (over the non-constant modes used), which puts the columns for
+        different times on a common scale. Either way a copy of the shape
+        scaled by ``s``, with times scaled by ``s^2`` (as
+        :func:`default_hks_times` does), gets the descriptor divided by ``s^2``.
 
     Returns
     -------
@@ -169,8 +173,9 @@ def wks(evals, evecs, n_energies: int = 100, sigma_factor: float = 7.0) -> np.nd
 
     ``WKS_e(x) = sum_i phi_i(x)^2 g_e(lambda_i) / sum_i g_e(lambda_i)`` with
     log-normal filters ``g_e(lambda) = exp(-(e - log lambda)^2 / (2 sigma^2))``
-    on the energies of :func:`wks_energies`. Scale-invariant up to a global
-    factor (a rescaled shape shifts ``log lambda`` and the energies alike).
+    on the energies of :func:`wks_energies`. A copy of the shape scaled by
+    ``s`` gets the descriptor divided by ``s^2`` (``log lambda`` and the
+    energies shift alike).
 
     Parameters
     ----------

@@ -118,7 +118,9 @@ def zoomout(C12, evecs1, evecs2, M2, k_final, step=1):
     k_final : int or (k1, k2)
     step : int or (int, int)
         Growth per iteration (1 in the paper; larger is faster and a little
-        less accurate).
+        less accurate). 20 -> 100 on a 5k-vertex pair, single-threaded:
+        3.2 s with step 1, 1.5 s with step 2 (the nearest-neighbour search
+        dominates: :func:`ilc.spectral.convert.pointmap_from_fmap`).
 
     Returns
     -------
@@ -183,7 +185,14 @@ def fast_zoomout(
     Each iteration matches only the sampled target vertices (to all source
     vertices, or to ``source_samples``) and fits the larger map by least
     squares on those rows; the full point map is computed once, at the end.
-    Cost per iteration ~ ``n_samples / n2`` of :func:`zoomout`'s.
+    Cost per iteration ~ ``n_samples / n2`` of :func:`zoomout`'s. Measured on
+    FAUST_r (5k vertices, 20 -> 100, step 1, single-threaded): 1.0 s with 1000
+    farthest-point samples (0.65 s with 500) against 3.2 s for
+    :func:`zoomout`, with errors within a few percent of it when the initial
+    map is right. The sample matters: on 9 FAUST_r pairs (500 samples,
+    step 2) the mean error x100 was 1.83 with a Euclidean farthest-point
+    sample, 4.56 with a uniform random one (full ZoomOut: 1.69). Pass
+    ``vertices2`` or ``samples``; the random draw is only a fallback.
 
     Parameters
     ----------
@@ -198,8 +207,8 @@ def fast_zoomout(
         Target vertices to use (e.g. a geodesic farthest-point sample).
     vertices2 : (n2, 3) array, optional
         Target vertex positions: draw a Euclidean farthest-point sample of
-        ``n_samples``. Without ``samples`` or ``vertices2`` the sample is a
-        seeded uniform draw.
+        ``n_samples`` (recommended). Without ``samples`` or ``vertices2`` the
+        sample is a seeded uniform draw (worse, see above).
     source_samples : (s1,) int array, optional
         Restrict the source side of the search too (faster, coarser maps).
 
