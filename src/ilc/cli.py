@@ -279,21 +279,20 @@ def _match_pictures(source, target, corr, render: Optional[Path], html: Optional
 
 def _to_internal_pairs(pairs, source, target, name):
     """Map (source, target) file indices to the indices of the kept meshes."""
-    out = []
-    for a, b in pairs:
-        ia = np.nonzero(source.input_index == a)[0]
-        ib = np.nonzero(target.input_index == b)[0]
-        if len(ia) == 0 or len(ib) == 0:
-            _fail(f"{name}: pair {a} {b} refers to a vertex that is not in the mesh used")
-        out.append((ia[0], ib[0]))
-    return np.asarray(out, dtype=np.int64)
+    from .cli_view import to_shape_indices
+
+    return np.stack(
+        [
+            to_shape_indices(source, pairs[:, 0], "source landmark", Path(name)),
+            to_shape_indices(target, pairs[:, 1], "target landmark", Path(name)),
+        ],
+        axis=1,
+    )
 
 
 def _full_map(point_map, source):
     """The map on every vertex of the source file (-1 for vertices that were dropped)."""
-    n_file = int(source.input_index.max()) + 1 + 0
-    n_file = max(n_file, len(source.input_index) + source.cleanup.dropped_vertices)
-    full = np.full(n_file, -1, dtype=np.int64)
+    full = np.full(source.n_vertices + source.cleanup.dropped_vertices, -1, dtype=np.int64)
     full[source.input_index] = point_map
     return full
 

@@ -290,8 +290,7 @@ def karcher_means(
     # vector-heat log map can be wrong at a vertex of a badly shaped mesh (we saw
     # |log| off by 0.7 m next to slivers of a decimated mesh), which makes a bad
     # end point look like the best minimum. One heat solve per distinct end point.
-    w = _prepare_sites(shape, sites, weights)[1]
-    site_idx = _prepare_sites(shape, sites, weights)[0]
+    site_idx, w = _prepare_sites(shape, sites, weights)
     fields: dict[int, np.ndarray] = {}
     heat_energy: dict[int, float] = {}
     for r in runs:
