@@ -16,8 +16,11 @@ hypothesis whose map was best.
 Usage::
 
     OMP_NUM_THREADS=1 python benchmarks/correspondence.py --collection FAUST_r \\
-        [--every 1] [--workers 2] [--no-pyfm] [--out benchmarks/results/faust.jsonl]
-    python benchmarks/correspondence.py --report benchmarks/results/faust.jsonl
+        [--every 1] [--workers 2] [--no-pyfm] [--modes none,rank,auto] [--out benchmarks/results/faust.jsonl]
+    python benchmarks/correspondence.py --report benchmarks/results/faust.jsonl [more.jsonl ...]
+
+``--modes auto --no-pyfm`` reruns only ilc's matching + verification (the other rows do
+not depend on it); ``--report`` merges the files per pair, later files winning per method.
 
 Results are appended one JSON line per pair (resumable); ``--report`` prints the table.
 Ground-truth distances are cached per shape in ``$ILC_CACHE`` (see ilc.evaluation).
@@ -64,7 +67,7 @@ def run_pyfm(mesh_target, mesh_source, landmarks=None):
     return np.asarray(model.get_p2p(fm), dtype=np.int64)
 
 
-def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict):
+def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES):
     from ilc.evaluation import GroundTruthDistances, is_flipped, landmark_pair_correct, map_error
     from ilc.pipeline import PipelineConfig, refine_map, select_hypothesis
 
@@ -83,7 +86,7 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict):
         }
 
     cfg = PipelineConfig()
-    for mode in LANDMARK_MODES:
+    for mode in modes:
         t0 = time.perf_counter()
         sel = select_hypothesis(sa, sb, mode, 0, cfg)
         t_sel = time.perf_counter() - t0
@@ -110,6 +113,11 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict):
             corr = refine_map(sa, sb, sel, refine, 0, cfg)
             dt = t_sel + time.perf_counter() - t1
             ex = dict(extra)
+            if mode == "auto":
+                # the hypothesis finally kept (after the refined recheck): was it the best one?
+                errs = ex["hypothesis_errors"]
+                kept = ex["hypothesis_names"].index(corr.hypothesis)
+                ex.update(final_hypothesis=corr.hypothesis, final_picked_best=bool(errs[kept] <= min(errs) + 0.5))
             if mode == "auto" and refine == "zoomout" and len(corr.landmark_pairs):
                 ok05 = landmark_pair_correct(sa, sb, corr.landmark_pairs, vts_a, vts_b, 0.05)
                 ok10 = landmark_pair_correct(sa, sb, corr.landmark_pairs, vts_a, vts_b, 0.1)
@@ -131,18 +139,22 @@ def worker(args, pairs, out_path):
     col = open_collection(args.collection)
     cache: dict = {}
     for a, b, run_pyfm_here in pairs:
-        rec = evaluate_pair(col, a, b, run_pyfm_here and not args.no_pyfm, cache)
+        rec = evaluate_pair(col, a, b, run_pyfm_here and not args.no_pyfm, cache, tuple(args.modes.split(",")))
         with open(out_path, "a") as fh:
             fh.write(json.dumps(rec) + "\n")
         print(a, b, {k: round(v["error"], 2) for k, v in rec["methods"].items()}, flush=True)
 
 
 def report(paths):
-    recs = []
+    # records of the same pair from several files are merged, later files winning per method
+    # (a rerun of one landmark mode over an older full run)
+    merged: dict = {}
     for p in paths:
         for line in Path(p).read_text().splitlines():
             if line.strip():
-                recs.append(json.loads(line))
+                r = json.loads(line)
+                merged.setdefault(tuple(r["pair"]), {"pair": r["pair"], "methods": {}})["methods"].update(r["methods"])
+    recs = list(merged.values())
     if not recs:
         print("no results")
         return
@@ -179,6 +191,9 @@ def report(paths):
         regret = np.mean([x["hypothesis_errors"][int(np.argmin(x["hypothesis_energies"]))] - min(x["hypothesis_errors"])
                           for x in auto if "hypothesis_errors" in x])
         print(f"verification picked the best hypothesis in {100 * picked:.1f} % of pairs (mean regret {regret:.2f})")
+        final = [x["final_picked_best"] for x in auto if "final_picked_best" in x]
+        if final:
+            print(f"hypothesis kept after the refined recheck within 0.5 of the best: {100 * np.mean(final):.1f} % of pairs")
     rank = [r["methods"]["ilc-zoomout-rank"] for r in recs if "ilc-zoomout-rank" in r["methods"]]
     n = sum(x.get("rank_pairs", 0) for x in rank)
     if n:
@@ -195,6 +210,8 @@ def main():
     ap.add_argument("--pyfm-every", type=int, default=1, help="run pyFM on every k-th pair only (it is slow)")
     ap.add_argument("--out", default=None)
     ap.add_argument("--report", nargs="*", default=None)
+    ap.add_argument("--modes", default=",".join(LANDMARK_MODES),
+                    help="landmark modes to run, comma-separated (none,rank,auto)")
     args = ap.parse_args()
     if args.report is not None:
         report(args.report)

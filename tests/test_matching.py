@@ -60,3 +60,22 @@ def test_match_landmarks_on_example_pair(example):
     assert right.mean() >= 0.75
     assert np.all((m.pair_confidence >= 0) & (m.pair_confidence <= 1))
     assert len(m.hypotheses) >= 2 and m.hypotheses[0].cost <= m.hypotheses[1].cost
+
+
+def test_self_symmetry_swaps_left_and_right(example):
+    """The shape's own best non-trivial assignment is its left/right swap (checked with .sym.vts)."""
+    from ilc.matching import self_symmetry, swap_by_symmetry
+
+    col, _, b = example
+    cb = landmark_candidates(b, n=7)
+    perm = self_symmetry(cb)
+    moved = [(s, t) for s, t in perm.items() if s != t]
+    assert len(moved) >= 2
+    pairs = np.array([[cb.indices[s], cb.indices[t]] for s, t in moved])
+    vts, sym = col.correspondence("tr_reg_001"), col.correspondence("tr_reg_001", symmetric=True)
+    # a moved candidate's partner lies near its mirror image
+    assert landmark_pair_correct(b, b, pairs, vts, sym, 0.1).mean() >= 0.75
+    identity = match_candidates(cb, cb, 3, 5, top=1)[0]
+    swapped = swap_by_symmetry(identity, cb, perm)
+    assert swapped is not None and not np.array_equal(swapped, identity.pairs)
+    np.testing.assert_array_equal(swapped[:, 0], identity.pairs[:, 0])

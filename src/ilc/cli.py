@@ -221,7 +221,7 @@ def match(
                         "hypothesis": corr.hypothesis,
                         "energy": corr.energy,
                         "hypotheses": [
-                            {k: h[k] for k in ("name", "energy", "distortion", "flipped")} for h in corr.hypotheses
+                            {k: h[k] for k in ("name", "energy", "distortion", "flipped", "descriptor")} for h in corr.hypotheses
                         ],
                         "n_source_vertices": source.n_vertices,
                         "n_target_vertices": target.n_vertices,

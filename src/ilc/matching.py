@@ -292,3 +292,36 @@ def match_landmarks(
         without = [h.cost for h in hyps[1:] if not any((s == pair).all() for s in h.slots)]
         conf.append(_confidence((min(without) if without else best.cost + 1.0) - best.cost))
     return LandmarkMatch(best.pairs, np.asarray(conf), _confidence(runner - best.cost), hyps, (ca, cb))
+
+
+def self_symmetry(cands: LandmarkCandidates, min_pairs: int = 3, max_pairs: int = 5, weights=None) -> dict:
+    """The candidate permutation of a shape's own best non-trivial symmetry.
+
+    Matches a candidate set against itself and keeps the best assignment that moves
+    at least two candidates (left hand <-> right hand, ...). Its permutation is
+    shared by the left/right mirror and by the orientation-preserving "turn"
+    (left/right and front/back swapped), the near-isometry that the orientation cue
+    cannot rule out; so composing an assignment with it gives the alternative that
+    verification has to see.
+
+    Returns
+    -------
+    dict slot -> slot (candidate positions); empty when the shape shows no symmetry.
+    """
+    for h in match_candidates(cands, cands, min_pairs, max_pairs, top=50, weights=weights):
+        moved = h.slots[:, 0] != h.slots[:, 1]
+        if moved.sum() >= 2:
+            return {int(a): int(b) for a, b in h.slots}
+    return {}
+
+
+def swap_by_symmetry(hypothesis: MatchHypothesis, cands_b: LandmarkCandidates, permutation: dict) -> np.ndarray | None:
+    """Vertex pairs of ``hypothesis`` with B's side moved by B's symmetry ``permutation``.
+
+    Candidates outside the permutation stay (they lie on the symmetry axis).
+    Returns None when nothing moves.
+    """
+    sb = np.array([permutation.get(int(s), int(s)) for s in hypothesis.slots[:, 1]])
+    if np.array_equal(sb, hypothesis.slots[:, 1]) or len(set(sb.tolist())) < len(sb):
+        return None
+    return np.stack([hypothesis.pairs[:, 0], cands_b.indices[sb]], axis=1)

@@ -4,13 +4,16 @@ The steps, each timed in ``Correspondence.timings``:
 
 1. Spectra: Laplace-Beltrami eigenbases (robust Laplacian), WKS descriptors.
 2. Landmark hypotheses: "none" (WKS only) and, with ``landmarks="auto"``, the
-   best few assignments of :func:`ilc.matching.match_landmarks`; or the pairs
-   the user gives.
+   best few assignments of :func:`ilc.matching.match_landmarks`, the same
+   assignments moved by the target's own symmetry ("swapped-i"), and the
+   landmarks re-placed with the best map so far ("relocated"); or the pairs the
+   user gives.
 3. For every hypothesis a cheap dense map: functional map (Eq. 1: WKS + heat
    kernel maps at the landmarks, Laplacian commutativity, orientation term),
    then a sampled ZoomOut to a medium basis.
 4. Verification without ground truth (:mod:`ilc.verify`): geodesic distortion
-   on sample pairs + the share of triangles turned over. The hypothesis with
+   on sample pairs, the share of triangles turned over, and how well the map
+   carries the wave kernel signatures. The best few are refined and scored again;
    the lowest energy wins, so a wrong landmark set only wins if it also looks
    like a better map; "no landmarks" is always a candidate.
 5. Refinement of the winner (``method``): ZoomOut, fast ZoomOut, ICP, none, or
@@ -37,7 +40,19 @@ METHODS = ("zoomout", "fast_zoomout", "icp", "fmap", "hkm")
 
 @dataclass
 class PipelineConfig:
-    """Parameters of :func:`correspond` (defaults: the benchmarked pipeline)."""
+    """Parameters of :func:`correspond` (defaults: the benchmarked pipeline).
+
+    The verification energy of a map is ``distortion + flip_weight * flipped +
+    descriptor_weight * descriptor`` (:func:`ilc.verify.map_energy`). The weights were
+    chosen on ~100 pairs of each of FAUST_r and TOSCA_r (all hypotheses of every
+    pair refined and scored offline): the descriptor term is what tells a body from
+    the same body turned round; the flip term catches partly mirrored maps.
+    ``symmetry_swaps``: the best few matcher assignments are also tried with the
+    target side moved by the target's own landmark symmetry
+    (:func:`ilc.matching.self_symmetry`), so the turned-round alternative is always
+    among the candidates. ``recheck``: the best few verified hypotheses (within
+    ``recheck_margin`` relative energy of the best) are refined and scored again.
+    """
 
     k_init: int = 20
     k_verify: int = 50
@@ -55,9 +70,11 @@ class PipelineConfig:
     n_candidates: int = 7
     probe_samples: int = 20
     flip_weight: float = 0.5
+    descriptor_weight: float = 8.0
+    symmetry_swaps: int = 2
     relocate_landmarks: bool = True
-    recheck: int = 2
-    recheck_margin: float = 0.25
+    recheck: int = 3
+    recheck_margin: float = 1.0
     sampled_refine: bool = True
     refine_samples: int = 2000
 
@@ -186,6 +203,15 @@ def _refine_samples(shape: Shape, n: int, seed: int) -> np.ndarray:
     return cache[(n, seed)]
 
 
+def _self_symmetry(shape: Shape, cands, finder) -> dict:
+    """The candidate permutation of ``shape``'s own symmetry, computed once per candidate set."""
+    cache = shape.__dict__.setdefault("_self_symmetry", {})
+    key = tuple(int(v) for v in cands.indices)
+    if key not in cache:
+        cache[key] = finder(cands)
+    return cache[key]
+
+
 def _pairs_from_map(source, target, point_map, source_landmarks, target_candidates):
     """Source landmarks and their images; confidence from agreement with a target candidate."""
     from .geodesics import geodesic_distance
@@ -232,6 +258,7 @@ class Selection:
     maps: list = field(default_factory=list)
     ranked: list = field(default_factory=list)
     probe: object = None
+    descriptors: tuple | None = None
 
 
 def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int = 0,
@@ -240,7 +267,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
 
     See :func:`correspond` for the parameters.
     """
-    from .matching import match_landmarks
+    from .matching import match_landmarks, self_symmetry, swap_by_symmetry
     from .spectral.refine import fast_zoomout
     from .verify import DistortionProbe, map_energy
 
@@ -266,6 +293,14 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
                 hyps.append(("none", None))
                 for i, h in enumerate(match.hypotheses[: cfg.n_hypotheses]):
                     hyps.append((f"landmarks-{i}", h.pairs))
+                if cfg.symmetry_swaps > 0:
+                    perm = _self_symmetry(target, cb, self_symmetry)
+                    for i, h in enumerate(match.hypotheses[: cfg.symmetry_swaps]):
+                        swapped = swap_by_symmetry(h, cb, perm)
+                        if swapped is not None and not any(
+                            p is not None and p.shape == swapped.shape and np.array_equal(p, swapped) for _, p in hyps
+                        ):
+                            hyps.append((f"swapped-{i}", swapped))
         else:
             raise InvalidArgumentError(
                 f"landmarks must be 'auto', 'none', 'rank' or an array of pairs, got {landmarks!r}"
@@ -284,6 +319,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
     results = []
     verify = len(hyps) > 1
     probe = None
+    descriptors = (ss.wks, st.wks, ss.mass, st.mass) if cfg.descriptor_weight > 0 else None
     if verify:
         with timer("verification"):
             probe = DistortionProbe.build(source, cfg.probe_samples)
@@ -293,11 +329,12 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
             C = _init_fmap(target, source, st, ss, pairs, cfg, orient_cache)
         if not verify:
             nan = float("nan")
-            return {"name": name, "pairs": pairs, "C": C, "p2p": None, "energy": nan, "distortion": nan, "flipped": nan}
+            return {"name": name, "pairs": pairs, "C": C, "p2p": None, "energy": nan, "distortion": nan,
+                    "flipped": nan, "descriptor": nan}
         with timer("verification"):
             C, p2p = fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_verify, step=cfg.zoomout_step,
                                   n_samples=cfg.verify_samples, seed=seed)
-            energy = map_energy(source, target, p2p, probe, cfg.flip_weight)
+            energy = map_energy(source, target, p2p, probe, cfg.flip_weight, descriptors, cfg.descriptor_weight)
         return {"name": name, "pairs": pairs, "C": C, "p2p": p2p, **energy}
 
     for name, pairs in hyps:
@@ -324,7 +361,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         fmap=best["C"],
         pairs=best["pairs"],
         name=best["name"],
-        energy={k: best[k] for k in ("energy", "distortion", "flipped")},
+        energy={k: best[k] for k in ("energy", "distortion", "flipped", "descriptor")},
         confidence=confidence,
         hypotheses=report,
         source_landmarks=source_landmarks,
@@ -333,6 +370,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         maps=[r["p2p"] for r in results],
         ranked=[results[i] for i in order],
         probe=probe,
+        descriptors=descriptors,
     )
 
 
@@ -385,7 +423,8 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             best = None
             for r in close:
                 C_r, p2p_r = run(r["C"], r["pairs"])
-                e = map_energy(source, target, p2p_r, probe, cfg.flip_weight)
+                e = map_energy(source, target, p2p_r, probe, cfg.flip_weight, selection.descriptors,
+                               cfg.descriptor_weight)
                 if best is None or e["energy"] < best[2]["energy"]:
                     best = (C_r, p2p_r, e, r)
             C, p2p, energy, r = best
@@ -393,7 +432,8 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         else:
             C, p2p = run(selection.fmap, selection.pairs)
             # the user gets a ground-truth-free quality figure for every map
-            chosen["energy"] = map_energy(source, target, p2p, probe, cfg.flip_weight)
+            chosen["energy"] = map_energy(source, target, p2p, probe, cfg.flip_weight, selection.descriptors,
+                                          cfg.descriptor_weight)
     point_map = np.asarray(p2p, dtype=np.int64)
     with timer("landmark_pairs"):
         if selection.source_landmarks is not None:

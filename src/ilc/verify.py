@@ -77,18 +77,60 @@ class DistortionProbe:
         return float(np.abs(d[iu] - self.distances[iu]).mean())
 
 
+def descriptor_residual(desc_source: np.ndarray, desc_target: np.ndarray, mass_source: np.ndarray,
+                        mass_target: np.ndarray, point_map: np.ndarray) -> float:
+    """How well a map carries descriptors: area-weighted mean of ``|D_s(x) - D_t(T(x))|^2`` per column.
+
+    Columns must be normalised to unit mass-weighted norm on each shape
+    (:func:`ilc.spectral.descriptors.normalize_descriptors`); they are rescaled here
+    to unit mean square over the area, so the value does not depend on the size of
+    either shape (0 for a perfect match, at most 4).
+
+    Why it is needed: a human body is nearly isometric to itself turned round
+    (left/right and front/back swapped). That map keeps orientation and geodesic
+    distances (measured: distortion within a few percent of the right map's), but it
+    carries face to back of head, toes to heels, palms to backs of hands; fine-scale
+    wave kernel signatures see that.
+
+    Parameters
+    ----------
+    desc_source : (n_source, d) float
+    desc_target : (n_target, d) float
+    mass_source : (n_source,) float
+        Lumped vertex areas of the source (of the rows given).
+    mass_target : (n_target,) float
+        Lumped vertex areas of the target (all of them: sets its scale).
+    point_map : (n_source,) int
+    """
+    ds = desc_source * np.sqrt(mass_source.sum())
+    dt = desc_target[np.asarray(point_map)] * np.sqrt(mass_target.sum())
+    r = ds - dt
+    return float(np.dot(mass_source, np.einsum("ij,ij->i", r, r)) / (mass_source.sum() * desc_source.shape[1]))
+
+
 def map_energy(
-    source: Shape, target: Shape, point_map: np.ndarray, probe: DistortionProbe, flip_weight: float = 0.5
+    source: Shape, target: Shape, point_map: np.ndarray, probe: DistortionProbe, flip_weight: float = 0.5,
+    descriptors: tuple | None = None, descriptor_weight: float = 0.0,
 ) -> dict:
-    """Ground-truth-free energy of a map: geodesic distortion + ``flip_weight`` x flipped share.
+    """Ground-truth-free energy of a map.
+
+    ``energy = distortion + flip_weight * flipped + descriptor_weight * descriptor``:
+    geodesic distortion on the probe's sample pairs, share of turned-over triangles,
+    and (when ``descriptors = (desc_source, desc_target, mass_source, mass_target)`` is given)
+    :func:`descriptor_residual`.
 
     Returns
     -------
-    dict with ``energy``, ``distortion``, ``flipped``.
+    dict with ``energy``, ``distortion``, ``flipped``, ``descriptor`` (nan without descriptors).
     """
     dist = probe.distortion(target, point_map)
     flip = flipped_fraction(source, target, point_map)
-    return {"energy": dist + flip_weight * flip, "distortion": dist, "flipped": flip}
+    desc = float("nan")
+    energy = dist + flip_weight * flip
+    if descriptors is not None:
+        desc = descriptor_residual(*descriptors, point_map)
+        energy += descriptor_weight * desc
+    return {"energy": energy, "distortion": dist, "flipped": flip, "descriptor": desc}
 
 
 @dataclass
