@@ -67,7 +67,7 @@ def run_pyfm(mesh_target, mesh_source, landmarks=None):
     return np.asarray(model.get_p2p(fm), dtype=np.int64)
 
 
-def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES):
+def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES, overrides=None):
     from ilc.evaluation import GroundTruthDistances, is_flipped, landmark_pair_correct, map_error
     from ilc.pipeline import PipelineConfig, refine_map, select_hypothesis
 
@@ -85,7 +85,7 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES)
             **(extra or {}),
         }
 
-    cfg = PipelineConfig()
+    cfg = PipelineConfig(**(overrides or {}))
     for mode in modes:
         t0 = time.perf_counter()
         sel = select_hypothesis(sa, sb, mode, 0, cfg)
@@ -139,10 +139,20 @@ def worker(args, pairs, out_path):
     col = open_collection(args.collection)
     cache: dict = {}
     for a, b, run_pyfm_here in pairs:
-        rec = evaluate_pair(col, a, b, run_pyfm_here and not args.no_pyfm, cache, tuple(args.modes.split(",")))
+        rec = evaluate_pair(col, a, b, run_pyfm_here and not args.no_pyfm, cache, tuple(args.modes.split(",")),
+                            _overrides(args.set))
         with open(out_path, "a") as fh:
             fh.write(json.dumps(rec) + "\n")
         print(a, b, {k: round(v["error"], 2) for k, v in rec["methods"].items()}, flush=True)
+
+
+def _overrides(items) -> dict:
+    """``["symmetry_swaps=0", ...]`` -> PipelineConfig keyword arguments (values parsed as JSON)."""
+    out = {}
+    for item in items or []:
+        key, _, value = item.partition("=")
+        out[key] = json.loads(value)
+    return out
 
 
 def report(paths):
@@ -169,6 +179,13 @@ def report(paths):
         secs = np.mean([x["seconds"] for x in rows])
         base[k] = {tuple(r["pair"]): r["methods"][k]["error"] for r in recs if k in r["methods"]}
         print(f"{k:<24}{err.mean():>11.2f}{np.median(err):>8.2f}{flips:>7.3f}{secs:>9.2f}")
+    sub = [p for p in base.get("pyfm", {}) if p in base.get("ilc-zoomout-auto", {})]
+    if sub:
+        e_ilc = np.array([base["ilc-zoomout-auto"][p] for p in sub])
+        e_pyfm = np.array([base["pyfm"][p] for p in sub])
+        print(f"on the {len(sub)} pyFM pairs: pyfm {e_pyfm.mean():.2f} (median {np.median(e_pyfm):.2f}), "
+              f"ilc-zoomout-auto {e_ilc.mean():.2f} (median {np.median(e_ilc):.2f}), "
+              f"ilc better in {100 * np.mean(e_ilc < e_pyfm):.0f} % of them")
     for refine in REFINES:
         none = base.get(f"ilc-{refine}-none", {})
         for mode in ("rank", "auto"):
@@ -210,6 +227,8 @@ def main():
     ap.add_argument("--pyfm-every", type=int, default=1, help="run pyFM on every k-th pair only (it is slow)")
     ap.add_argument("--out", default=None)
     ap.add_argument("--report", nargs="*", default=None)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a PipelineConfig field, e.g. --set symmetry_swaps=0")
     ap.add_argument("--modes", default=",".join(LANDMARK_MODES),
                     help="landmark modes to run, comma-separated (none,rank,auto)")
     args = ap.parse_args()

@@ -71,3 +71,21 @@ def test_bad_arguments(example):
         correspond(a, b, landmarks=np.array([[0, b.n_vertices + 5]]))
     with pytest.raises(InvalidArgumentError):
         correspond(a, b, method="hkm", landmarks="none")
+
+
+@pytest.mark.parametrize("pair", [("tr_reg_002", "tr_reg_003"), ("tr_reg_042", "tr_reg_048")])
+def test_verification_rejects_the_turned_round_map(faust, pair, tmp_path_factory):
+    """Pairs where distortion + turned-over triangles alone chose a map with left/right and
+    front/back swapped (error ~53, benchmarks/results/FAUST_r.w*.jsonl); the descriptor term
+    of the verification energy must reject it."""
+    a, b = faust.shape(pair[0]), faust.shape(pair[1])
+    corr = correspond(a, b)
+    gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt4"))
+    err = 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt)
+    assert err < 5.0, err
+    assert np.isfinite(corr.energy["descriptor"])
+    from ilc.pipeline import PipelineConfig
+
+    old = PipelineConfig(descriptor_weight=0.0, symmetry_swaps=0, recheck=2, recheck_margin=0.25)
+    turned = correspond(a, b, config=old)
+    assert 100 * map_error(turned.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes

@@ -181,6 +181,20 @@ def test_solvers_agree_and_reach_the_minimum(starfish, starfish_copy):
     assert set(terms) == {"desc", "lap", "dcomm", "orient", "total"} and terms["orient"] > 0
     with pytest.raises(InvalidArgumentError):
         fm.fit_functional_map(*args, w_orient=1.0)  # orientation needs its operators
+    # precomputed descriptor-commutativity operators of the raw columns give the same map
+    given = (fm.multiplicative_operators(d1, ph1[:, :k], m1), fm.multiplicative_operators(d2, ph2[:, :k], m2))
+    C_g = fm.fit_functional_map(*args, solver="dense", dcomm_ops=given, **kw)
+    assert np.abs(C_g - C_d).max() < 1e-10
+    with pytest.raises(InvalidArgumentError):
+        fm.fit_functional_map(*args, solver="dense", dcomm_ops=(given[0][:3], given[1][:3]), **kw)
+
+
+def test_sampled_least_squares_fit_matches_lstsq():
+    rng = np.random.default_rng(0)
+    A, B = rng.standard_normal((400, 30)), rng.standard_normal((400, 20))
+    np.testing.assert_allclose(cv._least_squares(A, B), np.linalg.lstsq(A, B, rcond=None)[0], atol=1e-10)
+    A[:, 5] = A[:, 4]  # rank-deficient: falls back to lstsq's minimum-norm solution
+    np.testing.assert_allclose(cv._least_squares(A, B), np.linalg.lstsq(A, B, rcond=None)[0], atol=1e-8)
 
 
 def test_desc_weights_favour_the_weighted_descriptor(starfish, starfish_copy):

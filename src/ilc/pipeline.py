@@ -59,6 +59,7 @@ class PipelineConfig:
     k_final: int = 100
     zoomout_step: int = 5
     verify_samples: int = 1000
+    verify_fps: bool = False
     n_wks: int = 100
     wks_stride: int = 5
     hkm_factors: tuple = (0.01, 0.03, 0.1)
@@ -167,17 +168,27 @@ def _hkm(spec: _Spectrum, vertices: np.ndarray, cfg: PipelineConfig) -> np.ndarr
 
 def _init_fmap(target, source, st, ss, pairs, cfg: PipelineConfig, orient_cache: dict) -> np.ndarray:
     """Functional map (k_init) from WKS, plus heat kernel maps at ``pairs`` (source, target)."""
-    from .spectral.fmap import fit_functional_map
+    from .spectral.fmap import fit_functional_map, multiplicative_operators
     from .spectral.operators import spectral_orientation_operators
 
     k = cfg.k_init
     d1, d2 = st.wks, ss.wks
     weights = np.ones(d1.shape[1])
+    dcomm = None
+    if cfg.w_dcomm > 0:
+        # the WKS operators are the same for every hypothesis: computed once per pair
+        if "dcomm_wks" not in orient_cache:
+            orient_cache["dcomm_wks"] = (multiplicative_operators(st.wks, st.evecs[:, :k], st.mass),
+                                         multiplicative_operators(ss.wks, ss.evecs[:, :k], ss.mass))
+        dcomm = orient_cache["dcomm_wks"]
     if pairs is not None and len(pairs):
         h1 = _hkm(st, pairs[:, 1], cfg)
         h2 = _hkm(ss, pairs[:, 0], cfg)
         d1, d2 = np.hstack([d1, h1]), np.hstack([d2, h2])
         weights = np.concatenate([weights, np.full(h1.shape[1], cfg.landmark_weight)])
+        if dcomm is not None:
+            dcomm = (np.concatenate([dcomm[0], multiplicative_operators(h1, st.evecs[:, :k], st.mass)]),
+                     np.concatenate([dcomm[1], multiplicative_operators(h2, ss.evecs[:, :k], ss.mass)]))
     ops = None
     if cfg.w_orient > 0:
         if "wks" not in orient_cache:
@@ -190,6 +201,7 @@ def _init_fmap(target, source, st, ss, pairs, cfg: PipelineConfig, orient_cache:
         w_desc=1.0, w_lap=cfg.w_lap, w_dcomm=cfg.w_dcomm, w_orient=cfg.w_orient,
         orient_ops=ops, desc_weights=weights,
         orient_weights=np.ones(st.wks.shape[1]) if ops is not None else None,
+        dcomm_ops=dcomm,
     )
 
 
@@ -332,8 +344,10 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
             return {"name": name, "pairs": pairs, "C": C, "p2p": None, "energy": nan, "distortion": nan,
                     "flipped": nan, "descriptor": nan}
         with timer("verification"):
+            # Euclidean farthest-point samples (verify_fps) or a seeded random draw
+            samples = _refine_samples(source, cfg.verify_samples, seed) if cfg.verify_fps else None
             C, p2p = fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_verify, step=cfg.zoomout_step,
-                                  n_samples=cfg.verify_samples, seed=seed)
+                                  n_samples=cfg.verify_samples, seed=seed, samples=samples)
             energy = map_energy(source, target, p2p, probe, cfg.flip_weight, descriptors, cfg.descriptor_weight)
         return {"name": name, "pairs": pairs, "C": C, "p2p": p2p, **energy}
 

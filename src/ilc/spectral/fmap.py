@@ -307,7 +307,8 @@ def _solve_lbfgs(P: _Problem, fixed: np.ndarray | None, x0: np.ndarray | None) -
 
 
 def _build_problem(desc1, desc2, evals1, evecs1, M1, evals2, evecs2, M2, k1, k2,
-                   w_desc, w_lap, w_dcomm, w_orient, orient_ops, desc_weights, orient_weights, lap_mask):
+                   w_desc, w_lap, w_dcomm, w_orient, orient_ops, desc_weights, orient_weights, lap_mask,
+                   dcomm_ops=None):
     n1, n2 = evecs1.shape[0], evecs2.shape[0]
     D1 = np.asarray(desc1, dtype=np.float64)
     D2 = np.asarray(desc2, dtype=np.float64)
@@ -332,8 +333,9 @@ def _build_problem(desc1, desc2, evals1, evecs1, M1, evals2, evecs2, M2, k1, k2,
     phi1, phi2 = evecs1[:, :k1], evecs2[:, :k2]
     # each column to unit RMS on its shape (sqrt(int f^2 / area) = 1): a descriptor and
     # its transfer then have the same coefficients under C12 whatever the shapes' sizes
-    D1 = D1 / _rms(D1, m1)[None, :]
-    D2 = D2 / _rms(D2, m2)[None, :]
+    r1, r2 = _rms(D1, m1), _rms(D2, m2)
+    D1 = D1 / r1[None, :]
+    D2 = D2 / r2[None, :]
     A = phi1.T @ (m1[:, None] * D1)  # (k1, p)
     B = phi2.T @ (m2[:, None] * D2)  # (k2, p)
     mask = laplacian_mask(evals1[:k1], evals2[:k2], m1.sum(), m2.sum(), kind=lap_mask)
@@ -344,8 +346,20 @@ def _build_problem(desc1, desc2, evals1, evecs1, M1, evals2, evecs2, M2, k1, k2,
     mu_lap = w_lap / tau_lap if (w_lap > 0 and tau_lap > 0) else 0.0
     ops = []
     if w_dcomm > 0:
-        G1 = multiplicative_operators(D1, phi1, m1)
-        G2 = multiplicative_operators(D2, phi2, m2)
+        if dcomm_ops is not None:
+            # operators of the raw columns, given by the caller (reused across calls):
+            # G(D / r) = G(D) / r
+            G1 = np.asarray(dcomm_ops[0], dtype=np.float64)[:, :k1, :k1]
+            G2 = np.asarray(dcomm_ops[1], dtype=np.float64)[:, :k2, :k2]
+            if G1.shape != (p, k1, k1) or G2.shape != (p, k2, k2):
+                raise InvalidArgumentError(
+                    f"dcomm_ops must be stacks ({p}, >={k1}, >={k1}) and ({p}, >={k2}, >={k2}), "
+                    f"got {G1.shape}, {G2.shape}"
+                )
+            G1, G2 = G1 / r1[:, None, None], G2 / r2[:, None, None]
+        else:
+            G1 = multiplicative_operators(D1, phi1, m1)
+            G2 = multiplicative_operators(D2, phi2, m2)
         ops.append((w_dcomm / _expected_op_term(G1, G2, w, skew=False), G1, G2, w))
     if w_orient > 0:
         if orient_ops is None:
@@ -408,6 +422,7 @@ def fit_functional_map(
     fix_constant: bool = True,
     solver: str = "auto",
     x0=None,
+    dcomm_ops=None,
 ) -> np.ndarray:
     """Functional map ``C12`` (k2, k1) minimising the energy of the module docstring (paper Eq. 1).
 
@@ -450,6 +465,10 @@ def fit_functional_map(
         terms are on, the normal equations up to k1*k2 = 3600, else L-BFGS-B.
     x0 : (k2, k1) array, optional
         Start of L-BFGS-B (zeros by default); ignored by the exact solvers.
+    dcomm_ops : tuple (G1, G2), optional
+        :func:`multiplicative_operators` of the raw ``desc1`` / ``desc2`` columns
+        (stacks (p, >=k1, >=k1), (p, >=k2, >=k2)), when the caller reuses them
+        across many fits with the same descriptors; computed here otherwise.
 
     Returns
     -------
@@ -461,7 +480,7 @@ def fit_functional_map(
     evecs2 = np.asarray(evecs2, dtype=np.float64)
     P, m1, m2 = _build_problem(desc1, desc2, evals1, evecs1, M1, evals2, evecs2, M2, k1, k2,
                                w_desc, w_lap, w_dcomm, w_orient, orient_ops, desc_weights,
-                               orient_weights, lap_mask)
+                               orient_weights, lap_mask, dcomm_ops)
     fixed = None
     if fix_constant and basis_area(evecs1) is not None and basis_area(evecs2) is not None:
         fixed = _constant_column(evecs1, m1, evecs2, m2, k2)
