@@ -144,7 +144,6 @@ def orientation_operator(vertices, faces, function, normals=None, normalize: boo
         grad_f /= np.maximum(np.linalg.norm(grad_f, axis=1, keepdims=True), 1e-300)
     rot = np.cross(normals, grad_f)  # (m, 3)
     coef = np.einsum("imc,mc->mi", g, rot) * (area / 3.0)[:, None]  # (m, 3): weight of g at corner i
-    m = len(f)
     rows = np.repeat(f, 3, axis=1)  # row vertex a, repeated for each column corner
     cols = np.tile(f, (1, 3))
     vals = np.tile(coef, (1, 3))
