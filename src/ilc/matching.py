@@ -298,11 +298,12 @@ def self_symmetry(cands: LandmarkCandidates, min_pairs: int = 3, max_pairs: int 
     """The candidate permutation of a shape's own best non-trivial symmetry.
 
     Matches a candidate set against itself and keeps the best assignment that moves
-    at least two candidates (left hand <-> right hand, ...). Its permutation is
-    shared by the left/right mirror and by the orientation-preserving "turn"
-    (left/right and front/back swapped), the near-isometry that the orientation cue
-    cannot rule out; so composing an assignment with it gives the alternative that
-    verification has to see.
+    at least two candidates (on a body: the hands or the feet swapped; checked against
+    the symmetric ground truth in the tests). Its permutation is shared by the
+    left/right mirror and by the orientation-preserving "turn" (left/right and
+    front/back swapped), the near-isometry that the orientation cue cannot rule out;
+    composing an assignment with it proposes the alternative that the verification
+    then judges. Not every shape has such a symmetry; the result is only a proposal.
 
     Returns
     -------
@@ -318,8 +319,8 @@ def self_symmetry(cands: LandmarkCandidates, min_pairs: int = 3, max_pairs: int 
 def swap_by_symmetry(hypothesis: MatchHypothesis, cands_b: LandmarkCandidates, permutation: dict) -> np.ndarray | None:
     """Vertex pairs of ``hypothesis`` with B's side moved by B's symmetry ``permutation``.
 
-    Candidates outside the permutation stay (they lie on the symmetry axis).
-    Returns None when nothing moves.
+    Candidates the permutation does not move are kept. Returns None when nothing moves
+    or the result would pair one B candidate twice.
     """
     sb = np.array([permutation.get(int(s), int(s)) for s in hypothesis.slots[:, 1]])
     if np.array_equal(sb, hypothesis.slots[:, 1]) or len(set(sb.tolist())) < len(sb):

@@ -49,9 +49,11 @@ class PipelineConfig:
     the same body turned round; the flip term catches partly mirrored maps.
     ``symmetry_swaps``: the best few matcher assignments are also tried with the
     target side moved by the target's own landmark symmetry
-    (:func:`ilc.matching.self_symmetry`), so the turned-round alternative is always
-    among the candidates. ``recheck``: the best few verified hypotheses (within
+    (:func:`ilc.matching.self_symmetry`), which proposes the turned-round
+    alternative where the matcher's own list lacks it. ``recheck``: the best few verified hypotheses (within
     ``recheck_margin`` relative energy of the best) are refined and scored again.
+    ``verify_fps``: farthest-point instead of random samples in the verification
+    ZoomOut (measured on the full lists: 4.12 / 4.14 against 3.88 / 4.20, so off).
     """
 
     k_init: int = 20
@@ -215,12 +217,14 @@ def _refine_samples(shape: Shape, n: int, seed: int) -> np.ndarray:
     return cache[(n, seed)]
 
 
-def _self_symmetry(shape: Shape, cands, finder) -> dict:
+def _self_symmetry(shape: Shape, cands) -> dict:
     """The candidate permutation of ``shape``'s own symmetry, computed once per candidate set."""
+    from .matching import self_symmetry
+
     cache = shape.__dict__.setdefault("_self_symmetry", {})
     key = tuple(int(v) for v in cands.indices)
     if key not in cache:
-        cache[key] = finder(cands)
+        cache[key] = self_symmetry(cands)
     return cache[key]
 
 
@@ -279,7 +283,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
 
     See :func:`correspond` for the parameters.
     """
-    from .matching import match_landmarks, self_symmetry, swap_by_symmetry
+    from .matching import match_landmarks, swap_by_symmetry
     from .spectral.refine import fast_zoomout
     from .verify import DistortionProbe, map_energy
 
@@ -306,7 +310,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
                 for i, h in enumerate(match.hypotheses[: cfg.n_hypotheses]):
                     hyps.append((f"landmarks-{i}", h.pairs))
                 if cfg.symmetry_swaps > 0:
-                    perm = _self_symmetry(target, cb, self_symmetry)
+                    perm = _self_symmetry(target, cb)
                     for i, h in enumerate(match.hypotheses[: cfg.symmetry_swaps]):
                         swapped = swap_by_symmetry(h, cb, perm)
                         if swapped is not None and not any(
