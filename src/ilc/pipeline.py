@@ -52,8 +52,11 @@ class PipelineConfig:
     (:func:`ilc.matching.self_symmetry`), which proposes the turned-round
     alternative where the matcher's own list lacks it. ``recheck``: the best few verified hypotheses (within
     ``recheck_margin`` relative energy of the best) are refined and scored again.
+    ``none_prior``: the "none" hypothesis is ranked by its energy x (1 - none_prior):
+    landmarks must beat it by that margin.
     ``verify_fps``: farthest-point instead of random samples in the verification
-    ZoomOut (measured on the full lists: 4.12 / 4.14 against 3.88 / 4.20, so off).
+    ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
+    3.88 / 4.20, so off).
     """
 
     k_init: int = 20
@@ -62,6 +65,7 @@ class PipelineConfig:
     zoomout_step: int = 5
     verify_samples: int = 1000
     verify_fps: bool = False
+    none_prior: float = 0.05
     n_wks: int = 100
     wks_stride: int = 5
     hkm_factors: tuple = (0.01, 0.03, 0.1)
@@ -217,6 +221,11 @@ def _refine_samples(shape: Shape, n: int, seed: int) -> np.ndarray:
     return cache[(n, seed)]
 
 
+def _ranking(name: str, energy: float, cfg: PipelineConfig) -> float:
+    """Energy used to rank hypotheses: "none" gets the ``none_prior`` discount."""
+    return energy * (1.0 - cfg.none_prior) if name == "none" else energy
+
+
 def _self_symmetry(shape: Shape, cands) -> dict:
     """The candidate permutation of ``shape``'s own symmetry, computed once per candidate set."""
     from .matching import self_symmetry
@@ -360,11 +369,12 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
     if verify and cfg.relocate_landmarks and source_landmarks is not None:
         # re-place the landmarks with the best map so far: its images of the source
         # candidates are often better partners than any detected target point
-        best = min(results, key=lambda r: r["energy"])
+        best = min(results, key=lambda r: _ranking(r["name"], r["energy"], cfg))
         moved = np.stack([source_landmarks, best["p2p"][source_landmarks]], axis=1)
         results.append(evaluate("relocated", moved))
 
-    order = sorted(range(len(results)), key=lambda i: results[i]["energy"]) if verify else [0]
+    order = sorted(range(len(results)), key=lambda i: _ranking(results[i]["name"], results[i]["energy"], cfg)) \
+        if verify else [0]
     best = results[order[0]]
     if verify and len(order) > 1:
         gap = results[order[1]]["energy"] - best["energy"]
@@ -434,7 +444,9 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         from .verify import DistortionProbe, map_energy
 
         probe = selection.probe or DistortionProbe.build(source, cfg.probe_samples)
-        close = [r for r in ranked[: cfg.recheck] if r["energy"] <= (1 + cfg.recheck_margin) * ranked[0]["energy"]]
+        top = _ranking(ranked[0]["name"], ranked[0]["energy"], cfg)
+        close = [r for r in ranked[: cfg.recheck]
+                 if _ranking(r["name"], r["energy"], cfg) <= (1 + cfg.recheck_margin) * top]
         if len(close) > 1 and method != "hkm":
             # refine the close contenders and verify again: refined maps are cleaner, so the
             # energy separates a right map from a partly mirrored one better
@@ -443,9 +455,10 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 C_r, p2p_r = run(r["C"], r["pairs"])
                 e = map_energy(source, target, p2p_r, probe, cfg.flip_weight, selection.descriptors,
                                cfg.descriptor_weight)
-                if best is None or e["energy"] < best[2]["energy"]:
-                    best = (C_r, p2p_r, e, r)
-            C, p2p, energy, r = best
+                score = _ranking(r["name"], e["energy"], cfg)
+                if best is None or score < best[4]:
+                    best = (C_r, p2p_r, e, r, score)
+            C, p2p, energy, r, _ = best
             chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
         else:
             C, p2p = run(selection.fmap, selection.pairs)
