@@ -85,12 +85,12 @@ def landmark_candidates(shape: Shape, n: int = 7, seed: int = 0, indices=None) -
         Use these vertices instead of detecting landmarks.
     """
     if indices is None:
-        # cached on the shape: a benchmark matches each shape against several others
-        cache = shape.__dict__.setdefault("_candidates", {})
-        if (n, seed) not in cache:
+        # kept on the shape: a benchmark matches each shape against several others
+        def detect():
             lm = ordered_landmarks(shape, n=n, seed=seed)
-            cache[(n, seed)] = _candidates(shape, lm.indices, lm.scores / shape.sqrt_area)
-        return cache[(n, seed)]
+            return _candidates(shape, lm.indices, lm.scores / shape.sqrt_area)
+
+        return shape.memo("landmark_candidates", (n, seed), detect)
     idx = np.asarray([shape.check_vertex(v, "landmark") for v in np.ravel(indices)], dtype=np.int64)
     return _candidates(shape, idx, np.full(len(idx), np.nan))
 

@@ -215,10 +215,7 @@ def _refine_samples(shape: Shape, n: int, seed: int) -> np.ndarray:
     """Euclidean farthest-point samples of a shape, computed once per (n, seed) and kept on it."""
     from .spectral.refine import farthest_point_sampling
 
-    cache = shape.__dict__.setdefault("_refine_samples", {})
-    if (n, seed) not in cache:
-        cache[(n, seed)] = np.sort(farthest_point_sampling(shape.vertices, n, seed))
-    return cache[(n, seed)]
+    return shape.memo("refine_samples", (n, seed), lambda: np.sort(farthest_point_sampling(shape.vertices, n, seed)))
 
 
 def _ranking(name: str, energy: float, cfg: PipelineConfig) -> float:
@@ -226,15 +223,18 @@ def _ranking(name: str, energy: float, cfg: PipelineConfig) -> float:
     return energy * (1.0 - cfg.none_prior) if name == "none" else energy
 
 
+def _energy(source: Shape, target: Shape, point_map, probe, descriptors, cfg: PipelineConfig) -> dict:
+    """:func:`ilc.verify.map_energy` with the configured weights."""
+    from .verify import map_energy
+
+    return map_energy(source, target, point_map, probe, cfg.flip_weight, descriptors, cfg.descriptor_weight)
+
+
 def _self_symmetry(shape: Shape, cands) -> dict:
     """The candidate permutation of ``shape``'s own symmetry, computed once per candidate set."""
     from .matching import self_symmetry
 
-    cache = shape.__dict__.setdefault("_self_symmetry", {})
-    key = tuple(int(v) for v in cands.indices)
-    if key not in cache:
-        cache[key] = self_symmetry(cands)
-    return cache[key]
+    return shape.memo("self_symmetry", tuple(int(v) for v in cands.indices), lambda: self_symmetry(cands))
 
 
 def _pairs_from_map(source, target, point_map, source_landmarks, target_candidates):
@@ -294,7 +294,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
     """
     from .matching import match_landmarks, swap_by_symmetry
     from .spectral.refine import fast_zoomout
-    from .verify import DistortionProbe, map_energy
+    from .verify import DistortionProbe
 
     cfg = config or PipelineConfig()
     timer = timer or _Timer()
@@ -322,9 +322,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
                     perm = _self_symmetry(target, cb)
                     for i, h in enumerate(match.hypotheses[: cfg.symmetry_swaps]):
                         swapped = swap_by_symmetry(h, cb, perm)
-                        if swapped is not None and not any(
-                            p is not None and p.shape == swapped.shape and np.array_equal(p, swapped) for _, p in hyps
-                        ):
+                        if swapped is not None and not any(np.array_equal(p, swapped) for _, p in hyps):
                             hyps.append((f"swapped-{i}", swapped))
         else:
             raise InvalidArgumentError(
@@ -355,26 +353,26 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         if not verify:
             nan = float("nan")
             return {"name": name, "pairs": pairs, "C": C, "p2p": None, "energy": nan, "distortion": nan,
-                    "flipped": nan, "descriptor": nan}
+                    "flipped": nan, "descriptor": nan, "score": nan}
         with timer("verification"):
             # Euclidean farthest-point samples (verify_fps) or a seeded random draw
             samples = _refine_samples(source, cfg.verify_samples, seed) if cfg.verify_fps else None
             C, p2p = fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_verify, step=cfg.zoomout_step,
                                   n_samples=cfg.verify_samples, seed=seed, samples=samples)
-            energy = map_energy(source, target, p2p, probe, cfg.flip_weight, descriptors, cfg.descriptor_weight)
-        return {"name": name, "pairs": pairs, "C": C, "p2p": p2p, **energy}
+            energy = _energy(source, target, p2p, probe, descriptors, cfg)
+        return {"name": name, "pairs": pairs, "C": C, "p2p": p2p, **energy,
+                "score": _ranking(name, energy["energy"], cfg)}
 
     for name, pairs in hyps:
         results.append(evaluate(name, pairs))
     if verify and cfg.relocate_landmarks and source_landmarks is not None:
         # re-place the landmarks with the best map so far: its images of the source
         # candidates are often better partners than any detected target point
-        best = min(results, key=lambda r: _ranking(r["name"], r["energy"], cfg))
+        best = min(results, key=lambda r: r["score"])
         moved = np.stack([source_landmarks, best["p2p"][source_landmarks]], axis=1)
         results.append(evaluate("relocated", moved))
 
-    order = sorted(range(len(results)), key=lambda i: _ranking(results[i]["name"], results[i]["energy"], cfg)) \
-        if verify else [0]
+    order = sorted(range(len(results)), key=lambda i: results[i]["score"]) if verify else [0]
     best = results[order[0]]
     if verify and len(order) > 1:
         gap = results[order[1]]["energy"] - best["energy"]
@@ -382,7 +380,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
     else:
         confidence = float("nan")
     report = [
-        {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items() if k not in ("C", "p2p")}
+        {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items() if k not in ("C", "p2p", "score")}
         for r in results
     ]
     return Selection(
@@ -441,20 +439,17 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
 
     with timer("refine"):
         ranked = selection.ranked
-        from .verify import DistortionProbe, map_energy
+        from .verify import DistortionProbe
 
         probe = selection.probe or DistortionProbe.build(source, cfg.probe_samples)
-        top = _ranking(ranked[0]["name"], ranked[0]["energy"], cfg)
-        close = [r for r in ranked[: cfg.recheck]
-                 if _ranking(r["name"], r["energy"], cfg) <= (1 + cfg.recheck_margin) * top]
+        close = [r for r in ranked[: cfg.recheck] if r["score"] <= (1 + cfg.recheck_margin) * ranked[0]["score"]]
         if len(close) > 1 and method != "hkm":
             # refine the close contenders and verify again: refined maps are cleaner, so the
             # energy separates a right map from a partly mirrored one better
             best = None
             for r in close:
                 C_r, p2p_r = run(r["C"], r["pairs"])
-                e = map_energy(source, target, p2p_r, probe, cfg.flip_weight, selection.descriptors,
-                               cfg.descriptor_weight)
+                e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
                 score = _ranking(r["name"], e["energy"], cfg)
                 if best is None or score < best[4]:
                     best = (C_r, p2p_r, e, r, score)
@@ -463,8 +458,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         else:
             C, p2p = run(selection.fmap, selection.pairs)
             # the user gets a ground-truth-free quality figure for every map
-            chosen["energy"] = map_energy(source, target, p2p, probe, cfg.flip_weight, selection.descriptors,
-                                          cfg.descriptor_weight)
+            chosen["energy"] = _energy(source, target, p2p, probe, selection.descriptors, cfg)
     point_map = np.asarray(p2p, dtype=np.int64)
     with timer("landmark_pairs"):
         if selection.source_landmarks is not None:

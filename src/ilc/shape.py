@@ -357,6 +357,20 @@ class Shape:
         evals, evecs = cache
         return evals[:k], evecs[:, :k]
 
+    def memo(self, name: str, key, compute, max_entries: int | None = None):
+        """``compute()``, kept on the shape under ``(name, key)`` and returned from there next time.
+
+        For results derived from the shape that callers reuse across pairs or
+        hypotheses (landmark candidates, farthest-point samples, probe distances).
+        ``max_entries``: the table ``name`` is emptied when it reaches this size.
+        """
+        table = self.__dict__.setdefault("_memo", {}).setdefault(name, {})
+        if key not in table:
+            if max_entries is not None and len(table) >= max_entries:
+                table.clear()
+            table[key] = compute()
+        return table[key]
+
     # ------------------------------------------------------------- helpers
     def check_vertex(self, v, what: str = "vertex") -> int:
         """Return ``v`` as an int after checking it indexes this shape."""

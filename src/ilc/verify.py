@@ -1,9 +1,12 @@
 """Ground-truth-free checks of a dense map: is it a near-isometry, and does it keep orientation?
 
-Two facts make a candidate map checkable without ground truth (``shared/PAPER.md``):
-a near-isometry preserves geodesic distances, and a left/right mirror map turns over
-almost every triangle while a correct map turns over almost none. Pairwise distances
-alone cannot tell a map from its mirror; the orientation test can.
+Three facts make a candidate map checkable without ground truth (``shared/PAPER.md``):
+a near-isometry preserves geodesic distances; a left/right mirror map turns over
+almost every triangle while a correct map turns over almost none; and a right map
+carries fine-scale descriptors (WKS) to where they match. Pairwise distances alone
+cannot tell a map from its mirror (the orientation test can), and neither they nor
+the orientation test can tell a body from the same body turned round (the descriptor
+residual can).
 """
 
 from __future__ import annotations
@@ -37,11 +40,8 @@ def flipped_fraction(source: Shape, target: Shape, point_map: np.ndarray) -> flo
     ok = (t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 2] != t[:, 0])
     if not ok.any():
         return 0.5
-    t = t[ok]
-    p = target.vertices
-    nrm = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
-    ref = target.vertex_normals[t].sum(axis=1)
-    flipped = np.einsum("ij,ij->i", nrm, ref) < 0
+    sign, _ = _orientation(target, t[ok])
+    flipped = sign < 0
     w = source.face_areas[ok]
     return float(np.dot(w, flipped) / w.sum())
 
@@ -84,7 +84,7 @@ def descriptor_residual(desc_source: np.ndarray, desc_target: np.ndarray, mass_s
     Columns must be normalised to unit mass-weighted norm on each shape
     (:func:`ilc.spectral.descriptors.normalize_descriptors`); they are rescaled here
     to unit mean square over the area, so the value does not depend on the size of
-    either shape (0 for a perfect match, at most 4).
+    either shape (0 for a perfect match).
 
     Why it is needed: a human body is nearly isometric to itself turned round
     (left/right and front/back swapped). That map keeps orientation and geodesic
@@ -114,12 +114,7 @@ def _distances_from(shape: Shape, vertex: int) -> np.ndarray:
     The hypotheses of one pair send many probe samples to the same target vertices
     (measured on the shipped pair: 53 heat solves instead of 180).
     """
-    cache = shape.__dict__.setdefault("_probe_distances", {})
-    if vertex not in cache:
-        if len(cache) >= 256:
-            cache.clear()
-        cache[vertex] = geodesic_distance(shape, vertex)
-    return cache[vertex]
+    return shape.memo("probe_distances", vertex, lambda: geodesic_distance(shape, vertex), max_entries=256)
 
 
 def map_energy(
