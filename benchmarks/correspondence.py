@@ -67,7 +67,7 @@ def run_pyfm(mesh_target, mesh_source, landmarks=None):
     return np.asarray(model.get_p2p(fm), dtype=np.int64)
 
 
-def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES, overrides=None):
+def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES, overrides=None, refines=REFINES):
     from ilc.evaluation import GroundTruthDistances, is_flipped, landmark_pair_correct, map_error
     from ilc.pipeline import PipelineConfig, refine_map, select_hypothesis
 
@@ -108,7 +108,7 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
             ok10 = landmark_pair_correct(sa, sb, sel.pairs, vts_a, vts_b, 0.1)
             extra["rank_right10"] = int(ok10.sum())
             extra["rank_pairs"] = int(len(ok10))
-        for refine in REFINES:
+        for refine in refines:
             t1 = time.perf_counter()
             corr = refine_map(sa, sb, sel, refine, 0, cfg)
             dt = t_sel + time.perf_counter() - t1
@@ -118,6 +118,7 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
                 errs = ex["hypothesis_errors"]
                 kept = ex["hypothesis_names"].index(corr.hypothesis)
                 ex.update(final_hypothesis=corr.hypothesis, final_picked_best=bool(errs[kept] <= min(errs) + 0.5))
+                ex["repairs"] = list(corr.repairs)
             if mode == "auto" and refine == "zoomout" and len(corr.landmark_pairs):
                 ok05 = landmark_pair_correct(sa, sb, corr.landmark_pairs, vts_a, vts_b, 0.05)
                 ok10 = landmark_pair_correct(sa, sb, corr.landmark_pairs, vts_a, vts_b, 0.1)
@@ -140,7 +141,7 @@ def worker(args, pairs, out_path):
     cache: dict = {}
     for a, b, run_pyfm_here in pairs:
         rec = evaluate_pair(col, a, b, run_pyfm_here and not args.no_pyfm, cache, tuple(args.modes.split(",")),
-                            _overrides(args.set))
+                            _overrides(args.set), tuple(args.refines.split(",")))
         with open(out_path, "a") as fh:
             fh.write(json.dumps(rec) + "\n")
         print(a, b, {k: round(v["error"], 2) for k, v in rec["methods"].items()}, flush=True)
@@ -229,6 +230,8 @@ def main():
     ap.add_argument("--report", nargs="*", default=None)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a PipelineConfig field, e.g. --set symmetry_swaps=0")
+    ap.add_argument("--refines", default=",".join(REFINES),
+                    help="refinements to run after each selection, comma-separated (zoomout,icp)")
     ap.add_argument("--modes", default=",".join(LANDMARK_MODES),
                     help="landmark modes to run, comma-separated (none,rank,auto)")
     args = ap.parse_args()

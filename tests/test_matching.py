@@ -79,3 +79,18 @@ def test_self_symmetry_swaps_left_and_right(example):
     swapped = swap_by_symmetry(identity, cb, perm)
     assert swapped is not None and not np.array_equal(swapped, identity.pairs)
     np.testing.assert_array_equal(swapped[:, 0], identity.pairs[:, 0])
+
+
+def test_symmetric_pairs_are_mirror_partners(example):
+    """Both the hands and the feet are found as exchanged pairs (one assignment alone often swaps only one)."""
+    from ilc.matching import symmetric_pairs
+
+    col, _, b = example
+    cb = landmark_candidates(b, n=7)
+    pairs = symmetric_pairs(cb)
+    slots = [s for p in pairs for s in p]
+    assert len(pairs) >= 2 and len(set(slots)) == len(slots)
+    assert all(i < j for i, j in pairs)
+    vts, sym = col.correspondence("tr_reg_001"), col.correspondence("tr_reg_001", symmetric=True)
+    verts = np.array([[cb.indices[i], cb.indices[j]] for i, j in pairs])
+    assert landmark_pair_correct(b, b, verts, vts, sym, 0.1).all()

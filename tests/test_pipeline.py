@@ -86,6 +86,49 @@ def test_verification_rejects_the_turned_round_map(faust, pair, tmp_path_factory
     assert np.isfinite(corr.energy["descriptor"])
     from ilc.pipeline import PipelineConfig
 
-    old = PipelineConfig(descriptor_weight=0.0, symmetry_swaps=0, recheck=2, recheck_margin=0.25)
+    old = PipelineConfig(descriptor_weight=0.0, symmetry_swaps=0, recheck=2, recheck_margin=0.25,
+                         relocate_swaps=False, repair_rounds=0)
     turned = correspond(a, b, config=old)
     assert 100 * map_error(turned.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes
+
+
+def test_repair_proposals_exchange_symmetric_images(example, auto):
+    """Each proposal differs from the plain images of the source candidates at one symmetric pair
+    (or at all of them), where the two images are exchanged."""
+    from ilc.matching import landmark_candidates
+    from ilc.pipeline import _repair_proposals, _symmetric_pairs
+
+    _, a, _ = example
+    ca = landmark_candidates(a, n=7)
+    sym = _symmetric_pairs(a, ca)
+    props = dict(_repair_proposals(a, ca, auto.point_map))
+    plain = props.pop("relocated")
+    np.testing.assert_array_equal(plain[:, 1], auto.point_map[ca.indices])
+    assert len(props) == len(sym) + (len(sym) > 1)
+    for i, j in sym:
+        p = props[f"swap {i}-{j}"]
+        np.testing.assert_array_equal(p[:, 0], plain[:, 0])
+        assert p[i, 1] == plain[j, 1] and p[j, 1] == plain[i, 1]
+        others = np.setdiff1d(np.arange(len(plain)), [i, j])
+        np.testing.assert_array_equal(p[others, 1], plain[others, 1])
+    if len(sym) > 1:
+        moved = props["swap all"][:, 1] != plain[:, 1]
+        assert moved.sum() == 2 * len(sym) or len(np.unique(plain[:, 1])) < len(plain)
+    assert not _repair_proposals(a, ca, auto.point_map, relocated=False)[0][0] == "relocated"
+
+
+@pytest.mark.parametrize("pair", [("tr_reg_055", "tr_reg_061"), ("tr_reg_057", "tr_reg_065")])
+def test_repair_fixes_a_limb_sent_to_its_mirror_partner(faust, pair, tmp_path_factory):
+    """Pairs where the refined map sent the hands or feet (or the whole body) to their mirror
+    partners (error ~55 / ~30 without the swaps; benchmarks/results/FAUST_r.auto_norepair.jsonl):
+    the repair round exchanges the landmark images and keeps the better map."""
+    from ilc.pipeline import PipelineConfig
+
+    a, b = faust.shape(pair[0]), faust.shape(pair[1])
+    gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt5"))
+    corr = correspond(a, b)
+    assert corr.repairs and all(r.startswith("swap") for r in corr.repairs)
+    assert 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt) < 5.0
+    plain = correspond(a, b, config=PipelineConfig(repair_rounds=0, relocate_swaps=False))
+    assert not plain.repairs
+    assert 100 * map_error(plain.point_map, faust.correspondence(pair[0]), gt) > 20  # the failure it fixes

@@ -219,6 +219,7 @@ def match(
                         "pair_confidence": corr.pair_confidence,
                         "confidence": corr.confidence,
                         "hypothesis": corr.hypothesis,
+                        "repairs": corr.repairs,
                         "energy": corr.energy,
                         "hypotheses": [
                             {k: h[k] for k in ("name", "energy", "distortion", "flipped", "descriptor")} for h in corr.hypotheses
@@ -238,7 +239,8 @@ def match(
         if quiet:
             return
         typer.echo(
-            f"{source.name} -> {target.name}: {method}, hypothesis '{corr.hypothesis}' "
+            f"{source.name} -> {target.name}: {method}, hypothesis '{corr.hypothesis}'"
+            + (f" repaired ({', '.join(corr.repairs)})" if corr.repairs else "") + " "
             f"(distortion {corr.energy['distortion']:.3f}, flipped {corr.energy['flipped']:.2f}), "
             f"{sum(timings.values()):.2f} s"
         )

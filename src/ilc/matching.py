@@ -316,6 +316,37 @@ def self_symmetry(cands: LandmarkCandidates, min_pairs: int = 3, max_pairs: int 
     return {}
 
 
+def symmetric_pairs(cands: LandmarkCandidates, n_assignments: int = 3, weights=None) -> list[tuple[int, int]]:
+    """Disjoint pairs of candidate slots that a symmetry of the shape exchanges.
+
+    The 2-cycles (i <-> j) of the best ``n_assignments`` non-trivial assignments of the
+    candidate set to itself, best assignment first, keeping only pairs disjoint from
+    those already taken. On a body: the two hands, the two feet. The best assignment
+    alone often swaps only one of them (the other pair is then a fixed point of it),
+    hence the union.
+
+    Returns
+    -------
+    list of (i, j) slot pairs, i < j
+    """
+    taken: set[int] = set()
+    pairs: list[tuple[int, int]] = []
+    found = 0
+    for h in match_candidates(cands, cands, 2, 5, top=50, weights=weights):
+        perm = {int(a): int(b) for a, b in h.slots}
+        cycles = [(i, j) for i, j in perm.items() if i < j and perm.get(j) == i]
+        if not cycles:
+            continue
+        for i, j in cycles:
+            if i not in taken and j not in taken:
+                pairs.append((i, j))
+                taken.update((i, j))
+        found += 1
+        if found == n_assignments:
+            break
+    return pairs
+
+
 def swap_by_symmetry(hypothesis: MatchHypothesis, cands_b: LandmarkCandidates, permutation: dict) -> np.ndarray | None:
     """Vertex pairs of ``hypothesis`` with B's side moved by B's symmetry ``permutation``.
 

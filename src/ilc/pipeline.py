@@ -6,8 +6,9 @@ The steps, each timed in ``Correspondence.timings``:
 2. Landmark hypotheses: "none" (WKS only) and, with ``landmarks="auto"``, the
    best few assignments of :func:`ilc.matching.match_landmarks`, the same
    assignments moved by the target's own symmetry ("swapped-i"), and the
-   landmarks re-placed with the best map so far ("relocated"); or the pairs the
-   user gives.
+   landmarks re-placed with the best map so far ("relocated"), also with the
+   images of symmetric source landmarks exchanged ("relocated, swap i-j"); or
+   the pairs the user gives.
 3. For every hypothesis a cheap dense map: functional map (Eq. 1: WKS + heat
    kernel maps at the landmarks, Laplacian commutativity, orientation term),
    then a sampled ZoomOut to a medium basis.
@@ -17,7 +18,10 @@ The steps, each timed in ``Correspondence.timings``:
    the lowest energy wins, so a wrong landmark set only wins if it also looks
    like a better map; "no landmarks" is always a candidate.
 5. Refinement of the winner (``method``): ZoomOut, fast ZoomOut, ICP, none, or
-   direct heat-kernel-map matching (Eq. 8).
+   direct heat-kernel-map matching (Eq. 8). Then a repair round: the refined map's
+   landmark images with one symmetric pair (or all) exchanged are fitted and refined
+   again, and replace the map if their energy is lower (a limb sent to its mirror
+   partner, or the body turned round, is fixed this way).
 6. Landmark pairs reported: each source landmark and its image under the final
    map, with a confidence (agreement with a detected target landmark).
 
@@ -54,6 +58,25 @@ class PipelineConfig:
     ``recheck_margin`` relative energy of the best) are refined and scored again.
     ``none_prior``: the "none" hypothesis is ranked by its energy x (1 - none_prior):
     landmarks must beat it by that margin.
+    ``relocate_swaps``: the "relocated" hypothesis also comes with the images of each
+    symmetric pair of source candidates (:func:`ilc.matching.symmetric_pairs`) exchanged,
+    and of all of them.
+    ``repair_rounds``: after refinement, the kept map proposes new landmark sets (its
+    images of the source candidates, and the same with the images of symmetric
+    candidates exchanged: a limb mapped to its mirror partner); each is refined and
+    kept if its energy is lower (by ``repair_margin``, relative); repeated up to this
+    many rounds. ``repair_relocate``: the unswapped images are proposed too (measured:
+    no gain). ``swap_margin``: the swap hypotheses' refined scores are raised by this
+    factor in the recheck. ``swap_guard``: a map from exchanged images (in the recheck
+    or the repair) only replaces the map it competes with if its geodesic distortion on
+    ``guard_samples`` probe points is at most ``1 + swap_guard`` times that map's; None
+    turns the guard off. Chosen offline on all pairs of both lists (every recheck
+    candidate and repair proposal refined and scored): without the guard the swaps
+    fixed 9 FAUST_r maps and broke 4 (maps with the feet exchanged score a slightly
+    lower energy than the right map, but stretch distances more); margins of 5-20 %
+    did less than the guard. Full rerun with all of it (``benchmarks/results/*.auto.jsonl``
+    against ``*.auto_norepair.jsonl``): FAUST_r 3.92 -> 2.59, 10 pairs better by > 0.5
+    and none worse; TOSCA_r 4.01 -> 3.65, 10 better and 5 worse; ~2 s more per pair.
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -82,6 +105,13 @@ class PipelineConfig:
     relocate_landmarks: bool = True
     recheck: int = 3
     recheck_margin: float = 1.0
+    repair_rounds: int = 1
+    repair_relocate: bool = False
+    relocate_swaps: bool = True
+    repair_margin: float = 0.0
+    swap_margin: float = 0.0
+    swap_guard: float | None = 0.1
+    guard_samples: int = 100
     sampled_refine: bool = True
     refine_samples: int = 2000
 
@@ -111,6 +141,9 @@ class Correspondence:
         Every hypothesis with its pairs and energy.
     method : str
     timings : dict of float, seconds per stage
+    repairs : list of str
+        Repairs accepted after refinement, in order ("relocated", "swap 2-3", "swap all"):
+        the final map comes from the landmark set they describe (see ``repair_rounds``).
     """
 
     point_map: np.ndarray
@@ -123,6 +156,7 @@ class Correspondence:
     hypotheses: list = field(default_factory=list)
     method: str = "zoomout"
     timings: dict = field(default_factory=dict)
+    repairs: list = field(default_factory=list)
 
     @property
     def seconds(self) -> float:
@@ -284,6 +318,8 @@ class Selection:
     ranked: list = field(default_factory=list)
     probe: object = None
     descriptors: tuple | None = None
+    source_candidates: object = None
+    operators: dict = field(default_factory=dict)
 
 
 def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int = 0,
@@ -302,7 +338,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         st, ss = _spectrum(target, cfg), _spectrum(source, cfg)
 
     hyps: list[tuple[str, np.ndarray | None]] = []
-    source_landmarks = target_candidates = None
+    source_landmarks = target_candidates = source_candidates = None
     if isinstance(landmarks, str):
         if landmarks == "none":
             hyps.append(("none", None))
@@ -315,6 +351,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
                 p = min(5, len(ca.indices), len(cb.indices))
                 hyps.append(("rank", np.stack([ca.indices[:p], cb.indices[:p]], axis=1)))
             else:
+                source_candidates = ca
                 hyps.append(("none", None))
                 for i, h in enumerate(match.hypotheses[: cfg.n_hypotheses]):
                     hyps.append((f"landmarks-{i}", h.pairs))
@@ -369,8 +406,12 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         # re-place the landmarks with the best map so far: its images of the source
         # candidates are often better partners than any detected target point
         best = min(results, key=lambda r: r["score"])
-        moved = np.stack([source_landmarks, best["p2p"][source_landmarks]], axis=1)
-        results.append(evaluate("relocated", moved))
+        if cfg.relocate_swaps and source_candidates is not None:
+            for name, pairs in _repair_proposals(source, source_candidates, best["p2p"]):
+                results.append(evaluate(name if name == "relocated" else f"relocated, {name}", pairs))
+        else:
+            moved = np.stack([source_landmarks, best["p2p"][source_landmarks]], axis=1)
+            results.append(evaluate("relocated", moved))
 
     order = sorted(range(len(results)), key=lambda i: results[i]["score"]) if verify else [0]
     best = results[order[0]]
@@ -397,7 +438,84 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         ranked=[results[i] for i in order],
         probe=probe,
         descriptors=descriptors,
+        source_candidates=source_candidates,
+        operators=orient_cache,
     )
+
+
+def _repair_proposals(source: Shape, source_candidates, point_map: np.ndarray,
+                      relocated: bool = True) -> list[tuple[str, np.ndarray]]:
+    """Landmark sets proposed by a dense map: the images of the source candidates, and the
+    same with the images of each symmetric pair of candidates (and of all of them) exchanged."""
+    src = np.asarray(source_candidates.indices, dtype=np.int64)
+    img = np.asarray(point_map)[src]
+    out = [("relocated", np.stack([src, img], axis=1))] if relocated else []
+    sym = _symmetric_pairs(source, source_candidates)
+    swapped_all = img.copy()
+    for i, j in sym:
+        im = img.copy()
+        im[[i, j]] = img[[j, i]]
+        swapped_all[[i, j]] = img[[j, i]]
+        out.append((f"swap {i}-{j}", np.stack([src, im], axis=1)))
+    if len(sym) > 1:
+        out.append(("swap all", np.stack([src, swapped_all], axis=1)))
+    return out
+
+
+def _symmetric_pairs(shape: Shape, cands) -> list[tuple[int, int]]:
+    """:func:`ilc.matching.symmetric_pairs` of ``shape``'s candidates, computed once per candidate set."""
+    from .matching import symmetric_pairs
+
+    return shape.memo("symmetric_pairs", tuple(int(v) for v in cands.indices), lambda: symmetric_pairs(cands))
+
+
+def _is_swap(name: str) -> bool:
+    """Whether a hypothesis exchanges the images of symmetric landmarks ("relocated, swap 0-1")."""
+    return "swap " in name
+
+
+def _passes_guard(source: Shape, target: Shape, proposal, reference, cfg: PipelineConfig) -> bool:
+    """Whether a map with exchanged landmark images keeps distances about as well as the map it replaces.
+
+    Measured with ``guard_samples`` probe points (more than the verification's): a map that
+    sends a limb to its mirror partner *wrongly* often scores a slightly lower energy (fewer
+    turned triangles, a smaller descriptor residual) but stretches distances more.
+    """
+    if cfg.swap_guard is None:
+        return True
+    from .verify import DistortionProbe
+
+    probe = source.memo("guard_probe", cfg.guard_samples, lambda: DistortionProbe.build(source, cfg.guard_samples))
+    return probe.distortion(target, proposal) <= (1 + cfg.swap_guard) * probe.distortion(target, reference)
+
+
+def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineConfig):
+    """Rounds of :func:`_repair_proposals` on the kept map; a proposal replaces it if it scores lower.
+
+    A map that is right in the large but sends one limb to its mirror partner (the left
+    hand to the right hand) keeps the wrong pair among its landmark images; exchanging
+    the two images and fitting again gives the map a chance to correct that part, which
+    ZoomOut alone cannot (it only refines locally).
+    """
+    st, ss = selection.spectra
+    energy = None
+    accepted: list[str] = []
+    for _ in range(cfg.repair_rounds):
+        best = None
+        for name, pairs in _repair_proposals(source, selection.source_candidates, p2p, cfg.repair_relocate):
+            C0 = _init_fmap(target, source, st, ss, pairs, cfg, selection.operators)
+            C_r, p2p_r = run(C0, pairs)
+            e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
+            if best is None or e["energy"] < best[3]["energy"]:
+                best = (name, C_r, p2p_r, e)
+        if best is None or best[3]["energy"] * (1 + cfg.repair_margin) >= score:
+            break
+        if not _passes_guard(source, target, best[2], p2p, cfg):
+            break
+        name, C, p2p, energy = best
+        score = energy["energy"]
+        accepted.append(name)
+    return C, p2p, energy, accepted
 
 
 def refine_map(source: Shape, target: Shape, selection: Selection, method: str = "zoomout", seed: int = 0,
@@ -446,19 +564,33 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         if len(close) > 1 and method != "hkm":
             # refine the close contenders and verify again: refined maps are cleaner, so the
             # energy separates a right map from a partly mirrored one better
-            best = None
+            done = []
             for r in close:
                 C_r, p2p_r = run(r["C"], r["pairs"])
                 e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
-                score = _ranking(r["name"], e["energy"], cfg)
-                if best is None or score < best[4]:
-                    best = (C_r, p2p_r, e, r, score)
+                score = _ranking(r["name"], e["energy"], cfg) * (1 + cfg.swap_margin * _is_swap(r["name"]))
+                done.append((C_r, p2p_r, e, r, score))
+            best = min(done, key=lambda d: d[4])
+            plain = [d for d in done if not _is_swap(d[3]["name"])]
+            if _is_swap(best[3]["name"]) and plain:
+                ref = min(plain, key=lambda d: d[4])
+                if not _passes_guard(source, target, best[1], ref[1], cfg):
+                    best = ref
             C, p2p, energy, r, _ = best
             chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
         else:
             C, p2p = run(selection.fmap, selection.pairs)
             # the user gets a ground-truth-free quality figure for every map
             chosen["energy"] = _energy(source, target, p2p, probe, selection.descriptors, cfg)
+    repairs: list[str] = []
+    if cfg.repair_rounds > 0 and selection.source_candidates is not None and method in ("zoomout", "fast_zoomout", "icp"):
+        with timer("repair"):
+            C, p2p, repaired_energy, repairs = _repair(
+                source, target, selection, C, p2p, _ranking(chosen["name"], chosen["energy"]["energy"], cfg),
+                run, probe, cfg,
+            )
+            if repairs:
+                chosen["energy"] = repaired_energy
     point_map = np.asarray(p2p, dtype=np.int64)
     with timer("landmark_pairs"):
         if selection.source_landmarks is not None:
@@ -477,6 +609,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         hypotheses=selection.hypotheses,
         method=method,
         timings=dict(timer.t),
+        repairs=repairs,
     )
 
 
