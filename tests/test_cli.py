@@ -112,12 +112,23 @@ def test_match_json_map_file_and_pictures(tmp_path):
     r = runner.invoke(app, ["match", str(src), str(tgt), "-o", str(out), "--json", "--render", str(png), "--html", str(page)])
     assert r.exit_code == 0, r.output
     res = json.loads(r.stdout)
-    for key in ("landmark_pairs", "confidence", "hypothesis", "seconds", "timings"):
+    for key in ("landmark_pairs", "confidence", "hypothesis", "repairs", "seconds", "timings"):
         assert key in res
+    assert any(h["name"].startswith("relocated, swap") for h in res["hypotheses"])
+    assert "repair" in res["timings"]
     lines = out.read_text().split()
     assert len(lines) == 4999 and all(0 <= int(x) < 5000 for x in lines)
     assert len(res["landmark_pairs"]) >= 3
     assert png.stat().st_size > 10000 and page.stat().st_size > 10000
+
+
+def test_match_no_repair_skips_the_swaps():
+    src, tgt = _example_paths()
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--no-repair", "--json"])
+    assert r.exit_code == 0, r.output
+    res = json.loads(r.stdout)
+    assert res["repairs"] == [] and "repair" not in res["timings"]
+    assert not any("swap " in h["name"] for h in res["hypotheses"])
 
 
 def test_match_with_landmark_file(tmp_path):

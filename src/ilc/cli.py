@@ -174,11 +174,14 @@ def match(
     component: str = typer.Option("largest", "--component", help="'largest' or 'error' for meshes with several components."),
     render: Optional[Path] = typer.Option(None, "--render", help="Write a PNG: both shapes, matched landmarks, colours carried through the map."),
     html: Optional[Path] = typer.Option(None, "--html", help="Write a self-contained interactive HTML page."),
+    no_repair: bool = typer.Option(
+        False, "--no-repair", help="Skip the symmetric-swap hypotheses and repair: ~2 s faster, more limb swaps left."
+    ),
 ):
     """Dense point-to-point map from SOURCE to TARGET."""
     with _errors():
         from .io import dumps_json, read_indices, write_indices
-        from .pipeline import METHODS, correspond
+        from .pipeline import METHODS, PipelineConfig, correspond
 
         if method not in METHODS:
             _fail(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
@@ -198,7 +201,8 @@ def match(
             # file indices -> indices of the kept meshes
             lm = _to_internal_pairs(pairs, source, target, lm)
         prog.stage("landmarks, verification, refinement")
-        corr = correspond(source, target, method=method, landmarks=lm, seed=seed)
+        config = PipelineConfig(relocate_swaps=False, repair_rounds=0) if no_repair else None
+        corr = correspond(source, target, method=method, landmarks=lm, seed=seed, config=config)
         prog.close()
         point_map = target.input_index[corr.point_map]
         pairs_out = np.stack(
