@@ -70,13 +70,12 @@ class PipelineConfig:
     factor in the recheck. ``swap_guard``: a map from exchanged images (in the recheck
     or the repair) only replaces the map it competes with if its geodesic distortion on
     ``guard_samples`` probe points is at most ``1 + swap_guard`` times that map's; None
-    turns the guard off. Chosen offline on all pairs of both lists (every recheck
-    candidate and repair proposal refined and scored): without the guard the swaps
-    fixed 9 FAUST_r maps and broke 4 (maps with the feet exchanged score a slightly
-    lower energy than the right map, but stretch distances more); margins of 5-20 %
-    did less than the guard. Full rerun with all of it (``benchmarks/results/*.auto.jsonl``
-    against ``*.auto_norepair.jsonl``): FAUST_r 3.92 -> 2.59, 10 pairs better by > 0.5
-    and none worse; TOSCA_r 4.01 -> 3.65, 10 better and 5 worse; ~2 s more per pair.
+    turns the guard off (measured without it on the first 104 / 133 pairs,
+    ``benchmarks/results/*.auto_noguard_partial.jsonl``: 3 / 5 maps made worse by > 0.5
+    against 0 / 2 with it; wrongly exchanged feet often score a slightly lower energy
+    but stretch distances more). Full rerun (``*.auto.jsonl`` against
+    ``*.auto_norepair.jsonl``): FAUST_r 3.92 -> 2.59, 10 pairs better by > 0.5 and none
+    worse; TOSCA_r 4.01 -> 3.65, 10 better and 5 worse; ~2 s more per pair.
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
