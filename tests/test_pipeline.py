@@ -95,12 +95,12 @@ def test_verification_rejects_the_turned_round_map(faust, pair, tmp_path_factory
 def test_repair_proposals_exchange_symmetric_images(example, auto):
     """Each proposal differs from the plain images of the source candidates at one symmetric pair
     (or at all of them), where the two images are exchanged."""
-    from ilc.matching import landmark_candidates
-    from ilc.pipeline import _repair_proposals, _symmetric_pairs
+    from ilc.matching import landmark_candidates, symmetric_pairs
+    from ilc.pipeline import _repair_proposals
 
     _, a, _ = example
     ca = landmark_candidates(a, n=7)
-    sym = _symmetric_pairs(a, ca)
+    sym = symmetric_pairs(ca)
     props = dict(_repair_proposals(a, ca, auto.point_map))
     plain = props.pop("relocated")
     np.testing.assert_array_equal(plain[:, 1], auto.point_map[ca.indices])

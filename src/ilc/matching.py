@@ -294,6 +294,14 @@ def match_landmarks(
     return LandmarkMatch(best.pairs, np.asarray(conf), _confidence(runner - best.cost), hyps, (ca, cb))
 
 
+def _self_permutations(cands: LandmarkCandidates, min_pairs: int, max_pairs: int, weights=None):
+    """Slot permutations (dict slot -> slot) of the best non-trivial assignments of a candidate
+    set to itself, best first: those that move at least two candidates."""
+    for h in match_candidates(cands, cands, min_pairs, max_pairs, top=50, weights=weights):
+        if (h.slots[:, 0] != h.slots[:, 1]).sum() >= 2:
+            yield {int(a): int(b) for a, b in h.slots}
+
+
 def self_symmetry(cands: LandmarkCandidates, min_pairs: int = 3, max_pairs: int = 5, weights=None) -> dict:
     """The candidate permutation of a shape's own best non-trivial symmetry.
 
@@ -309,21 +317,17 @@ def self_symmetry(cands: LandmarkCandidates, min_pairs: int = 3, max_pairs: int 
     -------
     dict slot -> slot (candidate positions); empty when the shape shows no symmetry.
     """
-    for h in match_candidates(cands, cands, min_pairs, max_pairs, top=50, weights=weights):
-        moved = h.slots[:, 0] != h.slots[:, 1]
-        if moved.sum() >= 2:
-            return {int(a): int(b) for a, b in h.slots}
-    return {}
+    return next(_self_permutations(cands, min_pairs, max_pairs, weights), {})
 
 
 def symmetric_pairs(cands: LandmarkCandidates, n_assignments: int = 3, weights=None) -> list[tuple[int, int]]:
     """Disjoint pairs of candidate slots that a symmetry of the shape exchanges.
 
     The 2-cycles (i <-> j) of the best ``n_assignments`` non-trivial assignments of the
-    candidate set to itself, best assignment first, keeping only pairs disjoint from
-    those already taken. On a body: the two hands, the two feet. The best assignment
-    alone often swaps only one of them (the other pair is then a fixed point of it),
-    hence the union.
+    candidate set to itself that have any, best assignment first, keeping only pairs
+    disjoint from those already taken. On a body: the two hands, the two feet. The best
+    assignment alone often swaps only one of them (the other pair is then a fixed point
+    of it), hence the union.
 
     Returns
     -------
@@ -332,8 +336,7 @@ def symmetric_pairs(cands: LandmarkCandidates, n_assignments: int = 3, weights=N
     taken: set[int] = set()
     pairs: list[tuple[int, int]] = []
     found = 0
-    for h in match_candidates(cands, cands, 2, 5, top=50, weights=weights):
-        perm = {int(a): int(b) for a, b in h.slots}
+    for perm in _self_permutations(cands, 2, 5, weights):
         cycles = [(i, j) for i, j in perm.items() if i < j and perm.get(j) == i]
         if not cycles:
             continue

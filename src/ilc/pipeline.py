@@ -64,10 +64,8 @@ class PipelineConfig:
     ``repair_rounds``: after refinement, the kept map proposes new landmark sets (its
     images of the source candidates, and the same with the images of symmetric
     candidates exchanged: a limb mapped to its mirror partner); each is refined and
-    kept if its energy is lower (by ``repair_margin``, relative); repeated up to this
-    many rounds. ``repair_relocate``: the unswapped images are proposed too (measured:
-    no gain). ``swap_margin``: the swap hypotheses' refined scores are raised by this
-    factor in the recheck. ``swap_guard``: a map from exchanged images (in the recheck
+    kept if its energy is lower; repeated up to this many rounds. ``repair_relocate``:
+    the unswapped images are proposed too (measured: no gain). ``swap_guard``: a map from exchanged images (in the recheck
     or the repair) only replaces the map it competes with if its geodesic distortion on
     ``guard_samples`` probe points is at most ``1 + swap_guard`` times that map's; None
     turns the guard off (measured without it on the first 104 / 133 pairs,
@@ -107,8 +105,6 @@ class PipelineConfig:
     repair_rounds: int = 1
     repair_relocate: bool = False
     relocate_swaps: bool = True
-    repair_margin: float = 0.0
-    swap_margin: float = 0.0
     swap_guard: float | None = 0.1
     guard_samples: int = 100
     sampled_refine: bool = True
@@ -221,13 +217,23 @@ def _init_fmap(target, source, st, ss, pairs, cfg: PipelineConfig, orient_cache:
                                          multiplicative_operators(ss.wks, ss.evecs[:, :k], ss.mass))
         dcomm = orient_cache["dcomm_wks"]
     if pairs is not None and len(pairs):
-        h1 = _hkm(st, pairs[:, 1], cfg)
-        h2 = _hkm(ss, pairs[:, 0], cfg)
+        # heat kernel maps at one side's landmarks (and their operators), kept per pair: the
+        # relocated and repair proposals all share the source side (the target side changes)
+        side = orient_cache.setdefault("landmark_side", {})
+
+        def at(spec, which, vertices):
+            key = (which, tuple(int(v) for v in vertices))
+            if key not in side:
+                h = _hkm(spec, vertices, cfg)
+                side[key] = (h, multiplicative_operators(h, spec.evecs[:, :k], spec.mass) if dcomm is not None else None)
+            return side[key]
+
+        h1, g1 = at(st, "target", pairs[:, 1])
+        h2, g2 = at(ss, "source", pairs[:, 0])
         d1, d2 = np.hstack([d1, h1]), np.hstack([d2, h2])
         weights = np.concatenate([weights, np.full(h1.shape[1], cfg.landmark_weight)])
         if dcomm is not None:
-            dcomm = (np.concatenate([dcomm[0], multiplicative_operators(h1, st.evecs[:, :k], st.mass)]),
-                     np.concatenate([dcomm[1], multiplicative_operators(h2, ss.evecs[:, :k], ss.mass)]))
+            dcomm = (np.concatenate([dcomm[0], g1]), np.concatenate([dcomm[1], g2]))
     ops = None
     if cfg.w_orient > 0:
         if "wks" not in orient_cache:
@@ -263,11 +269,10 @@ def _energy(source: Shape, target: Shape, point_map, probe, descriptors, cfg: Pi
     return map_energy(source, target, point_map, probe, cfg.flip_weight, descriptors, cfg.descriptor_weight)
 
 
-def _self_symmetry(shape: Shape, cands) -> dict:
-    """The candidate permutation of ``shape``'s own symmetry, computed once per candidate set."""
-    from .matching import self_symmetry
-
-    return shape.memo("self_symmetry", tuple(int(v) for v in cands.indices), lambda: self_symmetry(cands))
+def _per_candidates(shape: Shape, fn, cands):
+    """``fn(cands)`` for a candidate set of ``shape``, computed once per set and kept on the shape
+    (each shape is the source of some pairs and the target of others in a benchmark)."""
+    return shape.memo(fn.__name__, tuple(int(v) for v in cands.indices), lambda: fn(cands))
 
 
 def _pairs_from_map(source, target, point_map, source_landmarks, target_candidates):
@@ -327,7 +332,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
 
     See :func:`correspond` for the parameters.
     """
-    from .matching import match_landmarks, swap_by_symmetry
+    from .matching import match_landmarks, self_symmetry, swap_by_symmetry
     from .spectral.refine import fast_zoomout
     from .verify import DistortionProbe
 
@@ -355,7 +360,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
                 for i, h in enumerate(match.hypotheses[: cfg.n_hypotheses]):
                     hyps.append((f"landmarks-{i}", h.pairs))
                 if cfg.symmetry_swaps > 0:
-                    perm = _self_symmetry(target, cb)
+                    perm = _per_candidates(target, self_symmetry, cb)
                     for i, h in enumerate(match.hypotheses[: cfg.symmetry_swaps]):
                         swapped = swap_by_symmetry(h, cb, perm)
                         if swapped is not None and not any(np.array_equal(p, swapped) for _, p in hyps):
@@ -401,16 +406,12 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
 
     for name, pairs in hyps:
         results.append(evaluate(name, pairs))
-    if verify and cfg.relocate_landmarks and source_landmarks is not None:
+    if verify and cfg.relocate_landmarks and source_candidates is not None:
         # re-place the landmarks with the best map so far: its images of the source
         # candidates are often better partners than any detected target point
         best = min(results, key=lambda r: r["score"])
-        if cfg.relocate_swaps and source_candidates is not None:
-            for name, pairs in _repair_proposals(source, source_candidates, best["p2p"]):
-                results.append(evaluate(name if name == "relocated" else f"relocated, {name}", pairs))
-        else:
-            moved = np.stack([source_landmarks, best["p2p"][source_landmarks]], axis=1)
-            results.append(evaluate("relocated", moved))
+        for name, pairs in _repair_proposals(source, source_candidates, best["p2p"], swaps=cfg.relocate_swaps):
+            results.append(evaluate(name if name == "relocated" else f"relocated, {name}", pairs))
 
     order = sorted(range(len(results)), key=lambda i: results[i]["score"]) if verify else [0]
     best = results[order[0]]
@@ -443,13 +444,16 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
 
 
 def _repair_proposals(source: Shape, source_candidates, point_map: np.ndarray,
-                      relocated: bool = True) -> list[tuple[str, np.ndarray]]:
-    """Landmark sets proposed by a dense map: the images of the source candidates, and the
-    same with the images of each symmetric pair of candidates (and of all of them) exchanged."""
+                      relocated: bool = True, swaps: bool = True) -> list[tuple[str, np.ndarray]]:
+    """Landmark sets proposed by a dense map: the images of the source candidates (``relocated``),
+    and (``swaps``) the same with the images of each symmetric pair of candidates, and of all
+    of them, exchanged."""
+    from .matching import symmetric_pairs
+
     src = np.asarray(source_candidates.indices, dtype=np.int64)
     img = np.asarray(point_map)[src]
     out = [("relocated", np.stack([src, img], axis=1))] if relocated else []
-    sym = _symmetric_pairs(source, source_candidates)
+    sym = _per_candidates(source, symmetric_pairs, source_candidates) if swaps else []
     swapped_all = img.copy()
     for i, j in sym:
         im = img.copy()
@@ -459,13 +463,6 @@ def _repair_proposals(source: Shape, source_candidates, point_map: np.ndarray,
     if len(sym) > 1:
         out.append(("swap all", np.stack([src, swapped_all], axis=1)))
     return out
-
-
-def _symmetric_pairs(shape: Shape, cands) -> list[tuple[int, int]]:
-    """:func:`ilc.matching.symmetric_pairs` of ``shape``'s candidates, computed once per candidate set."""
-    from .matching import symmetric_pairs
-
-    return shape.memo("symmetric_pairs", tuple(int(v) for v in cands.indices), lambda: symmetric_pairs(cands))
 
 
 def _is_swap(name: str) -> bool:
@@ -507,7 +504,7 @@ def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineC
             e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
             if best is None or e["energy"] < best[3]["energy"]:
                 best = (name, C_r, p2p_r, e)
-        if best is None or best[3]["energy"] * (1 + cfg.repair_margin) >= score:
+        if best is None or best[3]["energy"] >= score:
             break
         if not _passes_guard(source, target, best[2], p2p, cfg):
             break
@@ -567,7 +564,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             for r in close:
                 C_r, p2p_r = run(r["C"], r["pairs"])
                 e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
-                score = _ranking(r["name"], e["energy"], cfg) * (1 + cfg.swap_margin * _is_swap(r["name"]))
+                score = _ranking(r["name"], e["energy"], cfg)
                 done.append((C_r, p2p_r, e, r, score))
             best = min(done, key=lambda d: d[4])
             plain = [d for d in done if not _is_swap(d[3]["name"])]
