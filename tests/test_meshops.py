@@ -38,3 +38,23 @@ def test_decimate_reaches_target_and_stays_valid():
 def test_non_manifold_vertex_detector_on_clean_mesh():
     v, f = icosphere(2)
     assert len(meshops.non_manifold_vertices(len(v), f)) == 0
+
+
+def test_mean_curvature_of_a_sphere_is_one_over_radius_either_winding():
+    v, f = icosphere(3, radius=2.0)
+    assert meshops.signed_volume(v, f) > 0 > meshops.signed_volume(v, f[:, ::-1])
+    for outward in (1.0, -1.0):
+        s = Shape(v, f)
+        L, M = s.laplacian
+        normals = s.vertex_normals * outward  # as if the faces wound the other way
+        H = meshops.mean_curvature(s.vertices, normals, L, np.asarray(M.diagonal()).ravel(), outward)
+        assert abs(np.median(H) - 0.5) < 0.02 and H.std() < 0.05
+
+
+def test_mean_curvature_sign_follows_convexity():
+    """A sphere with one vertex pushed in: the dent is concave (negative), the rest convex."""
+    v, f = icosphere(3, radius=1.0)
+    v = v.copy()
+    v[0] *= 0.8
+    H = Shape(v, f).mean_curvature
+    assert H[0] < 0 < np.median(H)

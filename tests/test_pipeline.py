@@ -86,8 +86,8 @@ def test_verification_rejects_the_turned_round_map(faust, pair, tmp_path_factory
     assert np.isfinite(corr.energy["descriptor"])
     from ilc.pipeline import PipelineConfig
 
-    old = PipelineConfig(descriptor_weight=0.0, symmetry_swaps=0, recheck=2, recheck_margin=0.25,
-                         relocate_swaps=False, repair_rounds=0)
+    old = PipelineConfig(descriptor_weight=0.0, curvature_weight=0.0, symmetry_swaps=0, recheck=2,
+                         recheck_margin=0.25, relocate_swaps=False, repair_rounds=0)
     turned = correspond(a, b, config=old)
     assert 100 * map_error(turned.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes
 
@@ -121,14 +121,37 @@ def test_repair_proposals_exchange_symmetric_images(example, auto):
 def test_repair_fixes_a_limb_sent_to_its_mirror_partner(faust, pair, tmp_path_factory):
     """Pairs where the refined map sent the hands or feet (or the whole body) to their mirror
     partners (error ~55 / ~30 without the swaps; benchmarks/results/FAUST_r.auto_norepair.jsonl):
-    the repair round exchanges the landmark images and keeps the better map."""
+    the repair round exchanges the landmark images and keeps the better map. Checked with the
+    energy the repair was built with (no curvature term, which now gets these two right
+    before any repair) against the configuration before it (no repair, no recheck guard),
+    and the default checked to stay right."""
     from ilc.pipeline import PipelineConfig
 
     a, b = faust.shape(pair[0]), faust.shape(pair[1])
     gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt5"))
-    corr = correspond(a, b)
+    error = lambda corr: 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt)  # noqa: E731
+    assert error(correspond(a, b)) < 5.0
+    corr = correspond(a, b, config=PipelineConfig(curvature_weight=0.0))
     assert corr.repairs and all(r.startswith("swap") for r in corr.repairs)
-    assert 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt) < 5.0
-    plain = correspond(a, b, config=PipelineConfig(repair_rounds=0, relocate_swaps=False))
+    assert error(corr) < 5.0
+    plain = correspond(a, b, config=PipelineConfig(repair_rounds=0, relocate_swaps=False, curvature_weight=0.0,
+                                                   recheck_guard=False))
     assert not plain.repairs
-    assert 100 * map_error(plain.point_map, faust.correspondence(pair[0]), gt) > 20  # the failure it fixes
+    assert error(plain) > 20  # the failure it fixes
+
+
+@pytest.mark.parametrize("pair", [("tr_reg_052", "tr_reg_087"), ("tr_reg_032", "tr_reg_096")])
+def test_curvature_term_rejects_the_turned_round_map(faust, pair, tmp_path_factory):
+    """Pairs where the body turned round (error ~52) beat the right map on distortion, turned
+    triangles and WKS (benchmarks/results/FAUST_r.auto_nocurv.jsonl); the smoothed mean curvature
+    residual of the verification energy must reject it."""
+    from ilc.pipeline import PipelineConfig
+
+    a, b = faust.shape(pair[0]), faust.shape(pair[1])
+    gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt6"))
+    corr = correspond(a, b)
+    assert np.isfinite(corr.energy["curvature"])
+    assert 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt) < 5.0
+    without = correspond(a, b, config=PipelineConfig(curvature_weight=0.0))
+    assert np.isnan(without.energy["curvature"])
+    assert 100 * map_error(without.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes

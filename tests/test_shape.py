@@ -133,3 +133,16 @@ def test_eigenvalue_count_by_inertia(sphere_shape):
     assert eigenvalues_below(L, M, 0.5 * (evals[24] + evals[25])) == 25
     # and the basis of 30 holds every copy of each multiple eigenvalue (none skipped)
     np.testing.assert_allclose(evals[9:16], 12.0, rtol=0.05)
+
+
+def test_inward_winding_is_reversed_so_orientation_tests_agree():
+    """A mesh whose faces wind inward is turned outward on load: the identity map between it
+    and the same mesh wound outward keeps orientation (no triangle turned over)."""
+    from ilc.verify import flipped_fraction
+
+    v, f = icosphere(2)
+    out, inward = Shape(v, f), Shape(v, f[:, ::-1])
+    assert inward.cleanup.reversed_faces and not out.cleanup.reversed_faces
+    assert "reversed the faces" in inward.cleanup.describe()
+    np.testing.assert_allclose(inward.vertex_normals, out.vertex_normals, atol=1e-12)
+    assert flipped_fraction(inward, out, np.arange(out.n_vertices)) == 0.0

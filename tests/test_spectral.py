@@ -342,3 +342,23 @@ def test_faust_landmark_heat_kernel_maps_beat_wks_alone(faust):
     # Eq. 8: matching the heat kernel maps directly is coarser but right
     p12 = rf.hkm_pointmap(ev2, ph2, ev1, ph1, pairs[:, ::-1], np.geomspace(0.003, 0.3, 10), relative=True)
     assert _err(sb, p12, va, vb) < 10.0  # measured 4.8
+
+
+def test_smoothed_curvature_keeps_constants_and_smooths_spikes():
+    from ilc.spectral.descriptors import relative_times, smoothed_curvature
+
+    from .conftest import icosphere
+    from ilc.shape import Shape
+
+    v, f = icosphere(3)
+    s = Shape(v, f)
+    ev, ph = s.eigenbasis(30)
+    m = np.asarray(s.laplacian[1].diagonal()).ravel()
+    t = relative_times(ev, (0.001, 0.01))
+    const = smoothed_curvature(np.full(s.n_vertices, 2.0), ev, ph, m, t)
+    np.testing.assert_allclose(const, 2.0, rtol=1e-6)
+    spike = np.zeros(s.n_vertices)
+    spike[:5] = 1.0
+    sm = smoothed_curvature(spike, ev, ph, m, t, clip_percentile=100.0)
+    assert sm.shape == (s.n_vertices, 2)
+    assert np.ptp(sm[:, 1]) < np.ptp(sm[:, 0]) < 1.0  # wider kernel, flatter result

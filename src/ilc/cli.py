@@ -226,7 +226,7 @@ def match(
                         "repairs": corr.repairs,
                         "energy": corr.energy,
                         "hypotheses": [
-                            {k: h[k] for k in ("name", "energy", "distortion", "flipped", "descriptor")} for h in corr.hypotheses
+                            {k: h[k] for k in ("name", "energy", "distortion", "flipped", "descriptor", "curvature")} for h in corr.hypotheses
                         ],
                         "n_source_vertices": source.n_vertices,
                         "n_target_vertices": target.n_vertices,

@@ -26,6 +26,41 @@ def vertex_dual_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return sum(np.bincount(faces[:, i], a, minlength=n) for i in range(3))
 
 
+def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
+    """Volume enclosed by the faces, positive when they wind counter-clockwise seen from outside.
+
+    Exact for a closed surface; for an open one (holes) it is the volume of the cone
+    from the origin, whose sign still tells the winding for a mostly closed surface.
+    """
+    v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
+    return float(np.einsum("ij,ij->i", v0, np.cross(v1, v2)).sum() / 6.0)
+
+
+def mean_curvature(vertices: np.ndarray, vertex_normals: np.ndarray, L, mass: np.ndarray,
+                   outward: float = 1.0) -> np.ndarray:
+    """Signed mean curvature per vertex from the Laplacian of the positions, 1 / length.
+
+    Uses ``Delta x = -2 H n``: ``H = <M^-1 L x, n> / 2`` for the positive semi-definite
+    (weak) Laplacian ``L``. Positive where the surface is convex, on a shape whose
+    normals point outward (``outward = +1``; pass ``-1`` or the sign of
+    :func:`signed_volume` when the faces may wind the other way).
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    vertex_normals : (n, 3) float, unit
+    L : (n, n) sparse, positive semi-definite cotan Laplacian
+    mass : (n,) float, lumped vertex areas
+    outward : float, +1 or -1
+
+    Returns
+    -------
+    (n,) float64 (a unit sphere of radius r: ~1 / r everywhere)
+    """
+    hn = (L @ vertices) / np.maximum(mass, 1e-300)[:, None]
+    return 0.5 * float(np.sign(outward) or 1.0) * np.einsum("ij,ij->i", hn, vertex_normals)
+
+
 def unique_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Undirected edges and how many faces use each.
 

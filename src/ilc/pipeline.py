@@ -14,9 +14,12 @@ The steps, each timed in ``Correspondence.timings``:
    then a sampled ZoomOut to a medium basis.
 4. Verification without ground truth (:mod:`ilc.verify`): geodesic distortion
    on sample pairs, the share of triangles turned over, and how well the map
-   carries the wave kernel signatures. The best few are refined and scored again;
+   carries the wave kernel signatures and the mean curvature smoothed at a few
+   scales (the term that tells a body from the same body turned round). The best
+   few are refined and scored again;
    the lowest energy wins, so a wrong landmark set only wins if it also looks
-   like a better map; "no landmarks" is always a candidate.
+   like a better map ("no landmarks" is always a candidate), and a refined map that
+   overturns the verification's choice must keep distances about as well.
 5. Refinement of the winner (``method``): ZoomOut, fast ZoomOut, ICP, none, or
    direct heat-kernel-map matching (Eq. 8). Then a repair round: the refined map's
    landmark images with one symmetric pair (or all) exchanged are fitted and refined
@@ -47,10 +50,22 @@ class PipelineConfig:
     """Parameters of :func:`correspond` (defaults: the benchmarked pipeline).
 
     The verification energy of a map is ``distortion + flip_weight * flipped +
-    descriptor_weight * descriptor`` (:func:`ilc.verify.map_energy`). The weights were
-    chosen on ~100 pairs of each of FAUST_r and TOSCA_r (all hypotheses of every
-    pair refined and scored offline): the descriptor term is what tells a body from
-    the same body turned round; the flip term catches partly mirrored maps.
+    descriptor_weight * descriptor + curvature_weight * curvature``
+    (:func:`ilc.verify.map_energy`). The first weights were chosen on ~100 pairs of
+    each of FAUST_r and TOSCA_r (all hypotheses of every pair refined and scored
+    offline): the flip term catches partly mirrored maps, the descriptor (WKS) term
+    most bodies turned round. ``curvature_weight``: residual of the mean curvature
+    smoothed by the heat kernel at ``curvature_times`` (multiples of 1 / lambda_1);
+    it rejects the turned-round maps the WKS term lets through
+    (``benchmarks/energy_terms.py``: lower for the right map than for the turned one in
+    37 / 37 FAUST_r and 29 / 30 TOSCA_r pairs, WKS in 34 / 37 and 24 / 30).
+    ``curvature_in_verification``: use it on the cheap maps too (False: on the refined
+    maps only, which kept the turned map again on FAUST_r tr_reg_032 -> tr_reg_096 and
+    tr_reg_086 -> tr_reg_092, error ~53 instead of 2.2 / 3.3).
+    ``recheck_guard``: where the refined recheck overturns the verification's choice,
+    the new winner must pass the same distortion guard as a swap (``swap_guard``) against
+    the map of the verification's choice: a map with one limb pair exchanged can score
+    lower on the descriptor terms but stretches distances.
     ``symmetry_swaps``: the best few matcher assignments are also tried with the
     target side moved by the target's own landmark symmetry
     (:func:`ilc.matching.self_symmetry`), which proposes the turned-round
@@ -109,6 +124,10 @@ class PipelineConfig:
     guard_samples: int = 100
     sampled_refine: bool = True
     refine_samples: int = 2000
+    curvature_weight: float = 16.0
+    recheck_guard: bool = True
+    curvature_in_verification: bool = True
+    curvature_times: tuple = (0.0005, 0.002, 0.008, 0.03)
 
 
 @dataclass
@@ -181,16 +200,21 @@ class _Spectrum:
     evecs: np.ndarray
     mass: np.ndarray
     wks: np.ndarray
+    curvature: np.ndarray | None = None
 
 
 def _spectrum(shape: Shape, cfg: PipelineConfig) -> _Spectrum:
-    from .spectral.descriptors import normalize_descriptors, wks
+    from .spectral.descriptors import normalize_descriptors, relative_times, smoothed_curvature, wks
 
     evals, evecs = shape.eigenbasis(cfg.k_final)
     _, M = shape.laplacian
     mass = np.asarray(M.diagonal()).ravel()
     desc = wks(evals, evecs, cfg.n_wks)[:, :: cfg.wks_stride]
-    return _Spectrum(evals, evecs, mass, normalize_descriptors(desc, M))
+    curv = None
+    if cfg.curvature_weight > 0:
+        times = relative_times(evals, cfg.curvature_times)
+        curv = normalize_descriptors(smoothed_curvature(shape.mean_curvature, evals, evecs, mass, times), mass)
+    return _Spectrum(evals, evecs, mass, normalize_descriptors(desc, M), curv)
 
 
 def _hkm(spec: _Spectrum, vertices: np.ndarray, cfg: PipelineConfig) -> np.ndarray:
@@ -263,10 +287,19 @@ def _ranking(name: str, energy: float, cfg: PipelineConfig) -> float:
 
 
 def _energy(source: Shape, target: Shape, point_map, probe, descriptors, cfg: PipelineConfig) -> dict:
-    """:func:`ilc.verify.map_energy` with the configured weights."""
+    """:func:`ilc.verify.map_energy` with the configured weights; ``descriptors`` from :func:`_energy_terms`."""
     from .verify import map_energy
 
-    return map_energy(source, target, point_map, probe, cfg.flip_weight, descriptors, cfg.descriptor_weight)
+    wks, curvature, curvature_weight = descriptors if descriptors is not None else (None, None, 0.0)
+    return map_energy(source, target, point_map, probe, cfg.flip_weight, wks, cfg.descriptor_weight,
+                      curvature, curvature_weight)
+
+
+def _energy_terms(ss: _Spectrum, st: _Spectrum, cfg: PipelineConfig):
+    """(WKS tuple, curvature tuple, curvature weight) of the verification energy (None where weighted 0)."""
+    wks = (ss.wks, st.wks, ss.mass, st.mass) if cfg.descriptor_weight > 0 else None
+    curv = (ss.curvature, st.curvature, ss.mass, st.mass) if cfg.curvature_weight > 0 else None
+    return wks, curv, cfg.curvature_weight
 
 
 def _per_candidates(shape: Shape, fn, cands):
@@ -383,7 +416,9 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
     results = []
     verify = len(hyps) > 1
     probe = None
-    descriptors = (ss.wks, st.wks, ss.mass, st.mass) if cfg.descriptor_weight > 0 else None
+    descriptors = _energy_terms(ss, st, cfg)
+    # curvature_in_verification=False scores the cheap maps without the curvature term
+    verify_terms = descriptors if cfg.curvature_in_verification else (descriptors[0], None, 0.0)
     if verify:
         with timer("verification"):
             probe = DistortionProbe.build(source, cfg.probe_samples)
@@ -394,13 +429,13 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         if not verify:
             nan = float("nan")
             return {"name": name, "pairs": pairs, "C": C, "p2p": None, "energy": nan, "distortion": nan,
-                    "flipped": nan, "descriptor": nan, "score": nan}
+                    "flipped": nan, "descriptor": nan, "curvature": nan, "score": nan}
         with timer("verification"):
             # Euclidean farthest-point samples (verify_fps) or a seeded random draw
             samples = _refine_samples(source, cfg.verify_samples, seed) if cfg.verify_fps else None
             C, p2p = fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_verify, step=cfg.zoomout_step,
                                   n_samples=cfg.verify_samples, seed=seed, samples=samples)
-            energy = _energy(source, target, p2p, probe, descriptors, cfg)
+            energy = _energy(source, target, p2p, probe, verify_terms, cfg)
         return {"name": name, "pairs": pairs, "C": C, "p2p": p2p, **energy,
                 "score": _ranking(name, energy["energy"], cfg)}
 
@@ -428,7 +463,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         fmap=best["C"],
         pairs=best["pairs"],
         name=best["name"],
-        energy={k: best[k] for k in ("energy", "distortion", "flipped", "descriptor")},
+        energy={k: best[k] for k in ("energy", "distortion", "flipped", "descriptor", "curvature")},
         confidence=confidence,
         hypotheses=report,
         source_landmarks=source_landmarks,
@@ -572,6 +607,11 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 ref = min(plain, key=lambda d: d[4])
                 if not _passes_guard(source, target, best[1], ref[1], cfg):
                     best = ref
+            if cfg.recheck_guard and best is not done[0]:
+                # overturning the verification's choice: only with distances kept about as well
+                # (a map with one limb pair exchanged can score lower on the descriptor terms)
+                if not _passes_guard(source, target, best[1], done[0][1], cfg):
+                    best = done[0]
             C, p2p, energy, r, _ = best
             chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
         else:

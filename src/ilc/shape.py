@@ -35,16 +35,21 @@ class CleanupReport:
         Input vertices not in the kept mesh (other components, unreferenced).
     dropped_faces : int
         Input faces not in the kept mesh.
+    reversed_faces : bool
+        The faces wound inward (negative signed volume) and were reversed, so that
+        normals point outward on every shape: the orientation tests and the curvature
+        term compare orientation across shapes.
     """
 
     n_components: int = 1
     component_policy: str = "largest"
     dropped_vertices: int = 0
     dropped_faces: int = 0
+    reversed_faces: bool = False
 
     @property
     def changed(self) -> bool:
-        return self.dropped_vertices > 0 or self.dropped_faces > 0
+        return self.dropped_vertices > 0 or self.dropped_faces > 0 or self.reversed_faces
 
     def describe(self) -> str:
         parts = []
@@ -54,6 +59,8 @@ class CleanupReport:
             parts.append(f"dropped {self.dropped_vertices} vertices")
         if self.dropped_faces:
             parts.append(f"dropped {self.dropped_faces} faces")
+        if self.reversed_faces:
+            parts.append("reversed the faces (they wound inward)")
         return "; ".join(parts) if parts else "mesh used as is"
 
     def as_dict(self) -> dict:
@@ -62,6 +69,7 @@ class CleanupReport:
             "component_policy": self.component_policy,
             "dropped_vertices": self.dropped_vertices,
             "dropped_faces": self.dropped_faces,
+            "reversed_faces": self.reversed_faces,
         }
 
 
@@ -136,7 +144,7 @@ class Shape:
     ----------
     vertices : (n, 3) array_like of float
     faces : (m, 3) array_like of int
-        0-based, consistently oriented triangles.
+        0-based, consistently oriented triangles (reversed if they wind inward).
     name : str, optional
         Used in messages and reports.
     component : {"largest", "error"}
@@ -186,6 +194,9 @@ class Shape:
         v, f, kept = meshops.submesh(vertices, faces, face_mask)
         if len(v) < 4:
             raise InvalidShapeError(f"{name}: the mesh has only {len(v)} usable vertices")
+        reversed_faces = meshops.signed_volume(v, f) < 0
+        if reversed_faces:
+            f = np.ascontiguousarray(f[:, ::-1])
 
         self.name = name
         self.vertices = v
@@ -196,6 +207,7 @@ class Shape:
             component_policy=component,
             dropped_vertices=n_in - len(v),
             dropped_faces=m_in - len(f),
+            reversed_faces=bool(reversed_faces),
         )
         self.path: Path | None = None
         for arr in (self.vertices, self.faces, self.input_index):
@@ -266,6 +278,18 @@ class Shape:
         for i in range(3):
             np.add.at(nrm, self.faces[:, i], weighted)
         return nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
+
+    @cached_property
+    def mean_curvature(self) -> np.ndarray:
+        """(n,) signed mean curvature, 1 / length, positive where convex (:func:`ilc.meshops.mean_curvature`).
+
+        The sign does not depend on which way the faces wind (outward is read off the
+        signed volume).
+        """
+        L, M = self.laplacian
+        outward = meshops.signed_volume(self.vertices, self.faces)
+        mass = np.asarray(M.diagonal()).ravel()
+        return meshops.mean_curvature(self.vertices, self.vertex_normals, L, mass, outward)
 
     @cached_property
     def edges(self) -> np.ndarray:

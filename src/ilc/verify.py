@@ -3,10 +3,10 @@
 Three facts make a candidate map checkable without ground truth (``shared/PAPER.md``):
 a near-isometry preserves geodesic distances; a left/right mirror map turns over
 almost every triangle while a correct map turns over almost none; and a right map
-carries fine-scale descriptors (WKS) to where they match. Pairwise distances alone
-cannot tell a map from its mirror (the orientation test can), and neither they nor
-the orientation test can tell a body from the same body turned round (the descriptor
-residual can).
+carries fine-scale descriptors (WKS, and the mean curvature at a few scales) to where
+they match. Pairwise distances alone cannot tell a map from its mirror (the orientation
+test can), and neither they nor the orientation test can tell a body from the same body
+turned round (the descriptor residuals can, the curvature one best).
 """
 
 from __future__ import annotations
@@ -120,26 +120,41 @@ def _distances_from(shape: Shape, vertex: int) -> np.ndarray:
 def map_energy(
     source: Shape, target: Shape, point_map: np.ndarray, probe: DistortionProbe, flip_weight: float = 0.5,
     descriptors: tuple | None = None, descriptor_weight: float = 0.0,
+    curvature: tuple | None = None, curvature_weight: float = 0.0,
 ) -> dict:
     """Ground-truth-free energy of a map.
 
-    ``energy = distortion + flip_weight * flipped + descriptor_weight * descriptor``:
-    geodesic distortion on the probe's sample pairs, share of turned-over triangles,
-    and (when ``descriptors = (desc_source, desc_target, mass_source, mass_target)`` is given)
-    :func:`descriptor_residual`.
+    ``energy = distortion + flip_weight * flipped + descriptor_weight * descriptor
+    + curvature_weight * curvature``: geodesic distortion on the probe's sample pairs,
+    share of turned-over triangles, and :func:`descriptor_residual` of the given
+    ``(desc_source, desc_target, mass_source, mass_target)`` tuples: ``descriptors``
+    (intrinsic, e.g. WKS) and ``curvature`` (smoothed mean curvature,
+    :func:`ilc.spectral.descriptors.smoothed_curvature`).
+
+    Why curvature: a body turned round (front to back) keeps geodesic distances and
+    orientation, and its wave kernel signatures differ only a little; mean curvature
+    at a few scales (nose, chin, toes, belly against back) differs much more. Measured
+    on 40 FAUST_r pairs with both a right map (error < 5) and a turned one (> 40) among
+    the refined candidates: the curvature residual is lower for the right map in 40 / 40
+    (ratio >= 1.05, median 1.7), the WKS residual in 37 / 40 and the distortion in 28 / 40.
+    Mean curvature is extrinsic, but bending a limb changes it only at the joint.
 
     Returns
     -------
-    dict with ``energy``, ``distortion``, ``flipped``, ``descriptor`` (nan without descriptors).
+    dict with ``energy``, ``distortion``, ``flipped``, ``descriptor``, ``curvature``
+    (nan where not given).
     """
     dist = probe.distortion(target, point_map)
     flip = flipped_fraction(source, target, point_map)
-    desc = float("nan")
+    desc = curv = float("nan")
     energy = dist + flip_weight * flip
     if descriptors is not None:
         desc = descriptor_residual(*descriptors, point_map)
         energy += descriptor_weight * desc
-    return {"energy": energy, "distortion": dist, "flipped": flip, "descriptor": desc}
+    if curvature is not None:
+        curv = descriptor_residual(*curvature, point_map)
+        energy += curvature_weight * curv
+    return {"energy": energy, "distortion": dist, "flipped": flip, "descriptor": desc, "curvature": curv}
 
 
 @dataclass

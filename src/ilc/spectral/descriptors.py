@@ -28,6 +28,7 @@ __all__ = [
     "wks",
     "wks_energies",
     "heat_kernel_maps",
+    "smoothed_curvature",
     "normalize_descriptors",
 ]
 
@@ -233,6 +234,39 @@ def heat_kernel_maps(evals, evecs, sources, times, scaled: bool = True) -> np.nd
     # weights[j, l, i] = phi_i(p_j) exp(-lambda_i t_l)
     weights = evecs[src][:, None, :] * coefs[None, :, :]  # (s, t, k)
     return evecs @ weights.reshape(-1, len(evals)).T  # (n, s*t)
+
+
+def smoothed_curvature(curvature, evals, evecs, mass, times, clip_percentile: float = 99.0) -> np.ndarray:
+    """A per-vertex function (mean curvature) diffused by the heat kernel at several times.
+
+    ``f_t = Phi exp(-Lambda t) Phi^T M f``: the curvature seen at the scale of each
+    time (a nose, toes, a chin at small times; a belly against a back at larger ones).
+    Values beyond ``clip_percentile`` of ``|f|`` are clipped first, so a few noisy
+    vertices do not dominate.
+
+    Parameters
+    ----------
+    curvature : (n,) float
+        e.g. :func:`ilc.meshops.mean_curvature`.
+    evals : (k,) array
+    evecs : (n, k) array, M-orthonormal
+    mass : (n,) float, lumped vertex areas
+    times : (t,) array, length^2 (e.g. :func:`relative_times`)
+    clip_percentile : float
+
+    Returns
+    -------
+    (n, t) float64
+    """
+    f = np.asarray(curvature, dtype=np.float64).ravel()
+    evecs = np.asarray(evecs, dtype=np.float64)
+    if f.shape[0] != evecs.shape[0] or not np.all(np.isfinite(f)):
+        raise InvalidArgumentError(f"curvature must be {evecs.shape[0]} finite values")
+    bound = np.percentile(np.abs(f), clip_percentile)
+    f = np.clip(f, -bound, bound)
+    coefs = evecs.T @ (np.asarray(mass, dtype=np.float64).ravel() * f)  # (k,)
+    decay = np.exp(-np.outer(np.abs(np.asarray(evals, dtype=np.float64).ravel()), _check_times(times)))
+    return evecs @ (coefs[:, None] * decay)
 
 
 def normalize_descriptors(desc, M) -> np.ndarray:
