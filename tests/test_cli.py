@@ -116,6 +116,16 @@ def test_match_json_map_file_and_pictures(tmp_path):
         assert key in res
     assert any(h["name"].startswith("relocated, swap") for h in res["hypotheses"])
     assert "repair" in res["timings"]
+    # every energy term is reported, the curvature residual included, and sums to the energy
+    e = res["energy"]
+    assert all(np.isfinite(e[k]) for k in ("distortion", "flipped", "descriptor", "curvature"))
+    assert all(np.isfinite(h["curvature"]) for h in res["hypotheses"])
+    from ilc.pipeline import PipelineConfig
+
+    cfg = PipelineConfig()
+    total = (e["distortion"] + cfg.flip_weight * e["flipped"] + cfg.descriptor_weight * e["descriptor"]
+             + cfg.curvature_weight * e["curvature"])
+    assert abs(total - e["energy"]) < 1e-9
     lines = out.read_text().split()
     assert len(lines) == 4999 and all(0 <= int(x) < 5000 for x in lines)
     assert len(res["landmark_pairs"]) >= 3
