@@ -88,6 +88,9 @@ def measure(col, a, b, cfg):
 
 
 def report(paths):
+    from ilc.pipeline import PipelineConfig
+
+    cfg = PipelineConfig()
     rows = [json.loads(line) for path in paths for line in open(path)]
     ratios = {t: [] for t in TERMS}
     for r in rows:
@@ -96,7 +99,7 @@ def report(paths):
         if not right or not turned:
             continue
         # the map of each kind the current energy would have kept
-        key = lambda m: m["distortion"] + 0.5 * m["flipped"] + 8 * m["wks"]  # noqa: E731
+        key = lambda m: m["distortion"] + cfg.flip_weight * m["flipped"] + cfg.descriptor_weight * m["wks"]  # noqa: E731
         R, T = min(right, key=key), min(turned, key=key)
         for t in TERMS:
             ratios[t].append(T[t] / max(R[t], 1e-12))

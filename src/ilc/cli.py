@@ -175,7 +175,7 @@ def match(
     render: Optional[Path] = typer.Option(None, "--render", help="Write a PNG: both shapes, matched landmarks, colours carried through the map."),
     html: Optional[Path] = typer.Option(None, "--html", help="Write a self-contained interactive HTML page."),
     no_repair: bool = typer.Option(
-        False, "--no-repair", help="Skip the symmetric-swap hypotheses and repair: ~2 s faster, more limb swaps left."
+        False, "--no-repair", help="Skip the symmetric-swap hypotheses and the repair round: faster, more limb swaps left."
     ),
 ):
     """Dense point-to-point map from SOURCE to TARGET."""

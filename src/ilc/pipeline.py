@@ -86,9 +86,9 @@ class PipelineConfig:
     turns the guard off (measured without it on the first 104 / 133 pairs,
     ``benchmarks/results/*.auto_noguard_partial.jsonl``: 3 / 5 maps made worse by > 0.5
     against 0 / 2 with it; wrongly exchanged feet often score a slightly lower energy
-    but stretch distances more). Full rerun (``*.auto.jsonl`` against
-    ``*.auto_norepair.jsonl``): FAUST_r 3.92 -> 2.59, 10 pairs better by > 0.5 and none
-    worse; TOSCA_r 4.01 -> 3.65, 10 better and 5 worse; ~2 s more per pair.
+    but stretch distances more). Full rerun when the repair came (``*.auto_nocurv.jsonl``
+    against ``*.auto_norepair.jsonl``): FAUST_r 3.92 -> 2.59, 10 pairs better by > 0.5 and
+    none worse; TOSCA_r 4.01 -> 3.65, 10 better and 5 worse; ~2 s more per pair.
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -290,7 +290,7 @@ def _energy(source: Shape, target: Shape, point_map, probe, descriptors, cfg: Pi
     """:func:`ilc.verify.map_energy` with the configured weights; ``descriptors`` from :func:`_energy_terms`."""
     from .verify import map_energy
 
-    wks, curvature, curvature_weight = descriptors if descriptors is not None else (None, None, 0.0)
+    wks, curvature, curvature_weight = descriptors
     return map_energy(source, target, point_map, probe, cfg.flip_weight, wks, cfg.descriptor_weight,
                       curvature, curvature_weight)
 
@@ -354,7 +354,7 @@ class Selection:
     maps: list = field(default_factory=list)
     ranked: list = field(default_factory=list)
     probe: object = None
-    descriptors: tuple | None = None
+    descriptors: tuple = (None, None, 0.0)
     source_candidates: object = None
     operators: dict = field(default_factory=dict)
 

@@ -283,13 +283,11 @@ class Shape:
     def mean_curvature(self) -> np.ndarray:
         """(n,) signed mean curvature, 1 / length, positive where convex (:func:`ilc.meshops.mean_curvature`).
 
-        The sign does not depend on which way the faces wind (outward is read off the
-        signed volume).
+        The faces wind outward (reversed on load where they did not), so the sign means
+        the same on every shape.
         """
         L, M = self.laplacian
-        outward = meshops.signed_volume(self.vertices, self.faces)
-        mass = np.asarray(M.diagonal()).ravel()
-        return meshops.mean_curvature(self.vertices, self.vertex_normals, L, mass, outward)
+        return meshops.mean_curvature(self.vertices, self.vertex_normals, L, np.asarray(M.diagonal()).ravel())
 
     @cached_property
     def edges(self) -> np.ndarray:

@@ -134,9 +134,10 @@ def map_energy(
     Why curvature: a body turned round (front to back) keeps geodesic distances and
     orientation, and its wave kernel signatures differ only a little; mean curvature
     at a few scales (nose, chin, toes, belly against back) differs much more. Measured
-    on 40 FAUST_r pairs with both a right map (error < 5) and a turned one (> 40) among
-    the refined candidates: the curvature residual is lower for the right map in 40 / 40
-    (ratio >= 1.05, median 1.7), the WKS residual in 37 / 40 and the distortion in 28 / 40.
+    on 37 FAUST_r pairs with both a right map (error < 5) and a turned one (> 40) among
+    the refined candidates (``benchmarks/energy_terms.py``): the curvature residual is
+    lower for the right map in 37 / 37 (ratio >= 1.05, median 1.67), the WKS residual in
+    34 / 37 and the distortion in 25 / 37.
     Mean curvature is extrinsic, but bending a limb changes it only at the joint.
 
     Returns
