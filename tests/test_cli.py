@@ -116,15 +116,16 @@ def test_match_json_map_file_and_pictures(tmp_path):
         assert key in res
     assert any(h["name"].startswith("relocated, swap") for h in res["hypotheses"])
     assert "repair" in res["timings"]
-    # every energy term is reported, the curvature residual included, and sums to the energy
+    # every energy term is reported (curvature and coverage included), and the default energy
+    # is their weighted sum (coverage weighted 0)
     e = res["energy"]
-    assert all(np.isfinite(e[k]) for k in ("distortion", "flipped", "descriptor", "curvature"))
-    assert all(np.isfinite(h["curvature"]) for h in res["hypotheses"])
+    assert all(np.isfinite(e[k]) for k in ("distortion", "flipped", "uncovered", "descriptor", "curvature"))
+    assert all(np.isfinite(h["curvature"]) and 0 < h["uncovered"] < 1 for h in res["hypotheses"])
     from ilc.pipeline import PipelineConfig
 
     cfg = PipelineConfig()
     total = (e["distortion"] + cfg.flip_weight * e["flipped"] + cfg.descriptor_weight * e["descriptor"]
-             + cfg.curvature_weight * e["curvature"])
+             + cfg.curvature_weight * e["curvature"] + cfg.coverage_weight * e["uncovered"])
     assert abs(total - e["energy"]) < 1e-9
     lines = out.read_text().split()
     assert len(lines) == 4999 and all(0 <= int(x) < 5000 for x in lines)
@@ -139,6 +140,20 @@ def test_match_no_repair_skips_the_swaps():
     res = json.loads(r.stdout)
     assert res["repairs"] == [] and "repair" not in res["timings"]
     assert not any("swap " in h["name"] for h in res["hypotheses"])
+
+
+def test_match_product_energy_and_bad_energy():
+    from ilc.verify import ENERGY_EPS
+    from ilc.pipeline import PRODUCT_WEIGHTS
+
+    src, tgt = _example_paths()
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--energy", "product", "--no-repair", "--json"])
+    assert r.exit_code == 0, r.output
+    e = json.loads(r.stdout)["energy"]
+    total = np.prod([(e[k] + ENERGY_EPS) ** w for k, w in PRODUCT_WEIGHTS.items()])
+    assert abs(total / e["energy"] - 1) < 1e-9
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--energy", "max"])
+    assert r.exit_code == 2 and "unknown energy" in r.stderr and "Traceback" not in r.output
 
 
 def test_match_with_landmark_file(tmp_path):

@@ -155,3 +155,20 @@ def test_curvature_term_rejects_the_turned_round_map(faust, pair, tmp_path_facto
     without = correspond(a, b, config=PipelineConfig(curvature_weight=0.0))
     assert np.isnan(without.energy["curvature"])
     assert 100 * map_error(without.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes
+
+
+@pytest.mark.parametrize("pair", [("michael13", "michael7"), ("michael10", "michael9")])
+def test_product_energy_keeps_the_map_right_in_every_part(tosca, pair, tmp_path_factory):
+    """TOSCA_r pairs where the weighted-sum energy kept a map with a limb pair wrong
+    (error ~15, benchmarks/results/TOSCA_r.auto.jsonl): its curvature and WKS residuals were a
+    little lower, while the right map stretched distances less; the product energy compares
+    the terms in proportion and keeps the right one (TOSCA_r.auto_product.jsonl)."""
+    from ilc.pipeline import PipelineConfig
+
+    a, b = tosca.shape(pair[0]), tosca.shape(pair[1])
+    gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt8"))
+    error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence(pair[0]), gt)  # noqa: E731
+    corr = correspond(a, b, config=PipelineConfig(energy_form="product"))
+    assert error(corr) < 3.0
+    assert 0 < corr.energy["uncovered"] < 1
+    assert error(correspond(a, b)) > 10  # the failure it fixes

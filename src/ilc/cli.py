@@ -177,11 +177,15 @@ def match(
     no_repair: bool = typer.Option(
         False, "--no-repair", help="Skip the symmetric-swap hypotheses and the repair round: faster, more limb swaps left."
     ),
+    energy: str = typer.Option(
+        "sum", "--energy",
+        help="Verification energy: sum (default; best on humans) or product (with coverage; better where shapes differ in parts, e.g. animals).",
+    ),
 ):
     """Dense point-to-point map from SOURCE to TARGET."""
     with _errors():
         from .io import dumps_json, read_indices, write_indices
-        from .pipeline import METHODS, PipelineConfig, correspond
+        from .pipeline import ENERGY_KEYS, METHODS, PipelineConfig, correspond
 
         if method not in METHODS:
             _fail(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
@@ -201,7 +205,11 @@ def match(
             # file indices -> indices of the kept meshes
             lm = _to_internal_pairs(pairs, source, target, lm)
         prog.stage("landmarks, verification, refinement")
-        config = PipelineConfig(relocate_swaps=False, repair_rounds=0) if no_repair else None
+        if energy not in ("sum", "product"):
+            _fail(f"unknown energy '{energy}' (choose from sum, product)")
+        config = PipelineConfig(energy_form=energy)
+        if no_repair:
+            config.relocate_swaps, config.repair_rounds = False, 0
         corr = correspond(source, target, method=method, landmarks=lm, seed=seed, config=config)
         prog.close()
         point_map = target.input_index[corr.point_map]
@@ -226,7 +234,7 @@ def match(
                         "repairs": corr.repairs,
                         "energy": corr.energy,
                         "hypotheses": [
-                            {k: h[k] for k in ("name", "energy", "distortion", "flipped", "descriptor", "curvature")} for h in corr.hypotheses
+                            {k: h[k] for k in ("name", *ENERGY_KEYS)} for h in corr.hypotheses
                         ],
                         "n_source_vertices": source.n_vertices,
                         "n_target_vertices": target.n_vertices,
@@ -245,7 +253,8 @@ def match(
         typer.echo(
             f"{source.name} -> {target.name}: {method}, hypothesis '{corr.hypothesis}'"
             + (f" repaired ({', '.join(corr.repairs)})" if corr.repairs else "") + " "
-            f"(distortion {corr.energy['distortion']:.3f}, flipped {corr.energy['flipped']:.2f}), "
+            f"(distortion {corr.energy['distortion']:.3f}, flipped {corr.energy['flipped']:.2f}, "
+            f"uncovered {corr.energy['uncovered']:.2f}), "
             f"{sum(timings.values()):.2f} s"
         )
         for (a, b), c in zip(pairs_out, corr.pair_confidence):

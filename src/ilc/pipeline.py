@@ -43,6 +43,10 @@ from .errors import InvalidArgumentError
 from .shape import Shape
 
 METHODS = ("zoomout", "fast_zoomout", "icp", "fmap", "hkm")
+ENERGY_KEYS = ("energy", "distortion", "flipped", "uncovered", "descriptor", "curvature")
+
+
+PRODUCT_WEIGHTS = {"distortion": 0.5, "flipped": 1.0, "uncovered": 2.0, "descriptor": 0.25, "curvature": 1.0}
 
 
 @dataclass
@@ -62,6 +66,18 @@ class PipelineConfig:
     ``curvature_in_verification``: use it on the cheap maps too (False: on the refined
     maps only, which kept the turned map again on FAUST_r tr_reg_032 -> tr_reg_096 and
     tr_reg_086 -> tr_reg_092, error ~53 instead of 2.2 / 3.3).
+    ``energy_form``: "sum" (the default, above) or "product": ``prod_t (term_t + 1e-3) **
+    product_weights[t]`` (:func:`ilc.verify.combine_energy`) over the same terms and
+    ``uncovered`` (target area no image vertex comes within ``coverage_radius`` x sqrt(area)
+    of: a map wrong in a part leaves part of the target uncovered; in the sum it has
+    ``coverage_weight``, 0 by default). The product's weights come from a grid over them,
+    scored by the mean error of the cheap map each would pick among every hypothesis of all
+    284 TOSCA_r pairs and every 2nd FAUST_r pair, in a flat part of it (the two means add up
+    to 6.43 there, 6.50 on average over its grid neighbours, 7.44 for the sum). Full lists
+    (``benchmarks/results/*.auto_product.jsonl``): TOSCA_r 3.81 -> 3.46 (maps with error > 5:
+    41 -> 29), FAUST_r 1.92 -> 2.43 (four bodies turned round, error ~53, that the sum's
+    heavily weighted curvature residual rejects); so the sum stays the default and the
+    product is there for shapes that differ in parts (animals).
     ``recheck_guard``: where the refined recheck overturns the verification's choice,
     the new winner must pass the same distortion guard as a swap (``swap_guard``) against
     the map of the verification's choice: a map with one limb pair exchanged can score
@@ -128,6 +144,10 @@ class PipelineConfig:
     recheck_guard: bool = True
     curvature_in_verification: bool = True
     curvature_times: tuple = (0.0005, 0.002, 0.008, 0.03)
+    coverage_weight: float = 0.0
+    coverage_radius: float = 0.01
+    energy_form: str = "sum"
+    product_weights: dict = field(default_factory=lambda: dict(PRODUCT_WEIGHTS))
 
 
 @dataclass
@@ -146,11 +166,13 @@ class Correspondence:
         (source vertex, target vertex): the source landmarks and their images.
     pair_confidence : (p,) float64
     confidence : float
-        Confidence of the chosen hypothesis (energy margin over the runner-up).
+        Confidence of the chosen hypothesis, from the energy margin over the runner-up
+        (``1 - exp(-gap / 0.01)``; with the product energy the gap is relative, 5 % counting
+        as 0.01).
     hypothesis : str
         "none", "landmarks-0", ... or "given".
     energy : dict
-        Verification energy of the chosen hypothesis (``energy``, ``distortion``, ``flipped``).
+        Verification energy of the chosen map and its terms (``ENERGY_KEYS``).
     hypotheses : list of dict
         Every hypothesis with its pairs and energy.
     method : str
@@ -290,16 +312,27 @@ def _energy(source: Shape, target: Shape, point_map, probe, descriptors, cfg: Pi
     """:func:`ilc.verify.map_energy` with the configured weights; ``descriptors`` from :func:`_energy_terms`."""
     from .verify import map_energy
 
-    wks, curvature, curvature_weight = descriptors
-    return map_energy(source, target, point_map, probe, cfg.flip_weight, wks, cfg.descriptor_weight,
-                      curvature, curvature_weight)
+    wks, curvature = descriptors
+    return map_energy(source, target, point_map, probe, _weights(cfg), wks, curvature, cfg.coverage_radius,
+                      cfg.energy_form)
+
+
+def _weights(cfg: PipelineConfig) -> dict:
+    """The weights of the configured energy form (sum: the distortion has weight 1)."""
+    if cfg.energy_form == "product":
+        return dict(cfg.product_weights)
+    if cfg.energy_form != "sum":
+        raise InvalidArgumentError(f"energy_form must be 'sum' or 'product', got {cfg.energy_form!r}")
+    return {"distortion": 1.0, "flipped": cfg.flip_weight, "uncovered": cfg.coverage_weight,
+            "descriptor": cfg.descriptor_weight, "curvature": cfg.curvature_weight}
 
 
 def _energy_terms(ss: _Spectrum, st: _Spectrum, cfg: PipelineConfig):
-    """(WKS tuple, curvature tuple, curvature weight) of the verification energy (None where weighted 0)."""
-    wks = (ss.wks, st.wks, ss.mass, st.mass) if cfg.descriptor_weight > 0 else None
-    curv = (ss.curvature, st.curvature, ss.mass, st.mass) if cfg.curvature_weight > 0 else None
-    return wks, curv, cfg.curvature_weight
+    """(WKS tuple, curvature tuple) of the verification energy (None where weighted 0)."""
+    w = _weights(cfg)
+    wks = (ss.wks, st.wks, ss.mass, st.mass) if w.get("descriptor", 0) > 0 else None
+    curv = (ss.curvature, st.curvature, ss.mass, st.mass) if w.get("curvature", 0) > 0 else None
+    return wks, curv
 
 
 def _per_candidates(shape: Shape, fn, cands):
@@ -354,7 +387,7 @@ class Selection:
     maps: list = field(default_factory=list)
     ranked: list = field(default_factory=list)
     probe: object = None
-    descriptors: tuple = (None, None, 0.0)
+    descriptors: tuple = (None, None)
     source_candidates: object = None
     operators: dict = field(default_factory=dict)
 
@@ -418,7 +451,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
     probe = None
     descriptors = _energy_terms(ss, st, cfg)
     # curvature_in_verification=False scores the cheap maps without the curvature term
-    verify_terms = descriptors if cfg.curvature_in_verification else (descriptors[0], None, 0.0)
+    verify_terms = descriptors if cfg.curvature_in_verification else (descriptors[0], None)
     if verify:
         with timer("verification"):
             probe = DistortionProbe.build(source, cfg.probe_samples)
@@ -429,7 +462,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         if not verify:
             nan = float("nan")
             return {"name": name, "pairs": pairs, "C": C, "p2p": None, "energy": nan, "distortion": nan,
-                    "flipped": nan, "descriptor": nan, "curvature": nan, "score": nan}
+                    "flipped": nan, "uncovered": nan, "descriptor": nan, "curvature": nan, "score": nan}
         with timer("verification"):
             # Euclidean farthest-point samples (verify_fps) or a seeded random draw
             samples = _refine_samples(source, cfg.verify_samples, seed) if cfg.verify_fps else None
@@ -451,7 +484,10 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
     order = sorted(range(len(results)), key=lambda i: results[i]["score"]) if verify else [0]
     best = results[order[0]]
     if verify and len(order) > 1:
-        gap = results[order[1]]["energy"] - best["energy"]
+        if cfg.energy_form == "product":  # only the ratio of two products means anything
+            gap = 0.01 * (results[order[1]]["energy"] / max(best["energy"], 1e-300) - 1.0) / 0.05
+        else:
+            gap = results[order[1]]["energy"] - best["energy"]
         confidence = float(1 - np.exp(-max(gap, 0.0) / 0.01))
     else:
         confidence = float("nan")
@@ -463,7 +499,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         fmap=best["C"],
         pairs=best["pairs"],
         name=best["name"],
-        energy={k: best[k] for k in ("energy", "distortion", "flipped", "descriptor", "curvature")},
+        energy={k: best[k] for k in ENERGY_KEYS},
         confidence=confidence,
         hypotheses=report,
         source_landmarks=source_landmarks,

@@ -4,7 +4,8 @@ Three facts make a candidate map checkable without ground truth (``shared/PAPER.
 a near-isometry preserves geodesic distances; a left/right mirror map turns over
 almost every triangle while a correct map turns over almost none; and a right map
 carries fine-scale descriptors (WKS, and the mean curvature at a few scales) to where
-they match. Pairwise distances alone cannot tell a map from its mirror (the orientation
+they match; and a right map covers the whole target, while one wrong in a part (two legs
+sent to one) leaves the rest uncovered. Pairwise distances alone cannot tell a map from its mirror (the orientation
 test can), and neither they nor the orientation test can tell a body from the same body
 turned round (the descriptor residuals can, the curvature one best).
 """
@@ -117,19 +118,80 @@ def _distances_from(shape: Shape, vertex: int) -> np.ndarray:
     return shape.memo("probe_distances", vertex, lambda: geodesic_distance(shape, vertex), max_entries=256)
 
 
-def map_energy(
-    source: Shape, target: Shape, point_map: np.ndarray, probe: DistortionProbe, flip_weight: float = 0.5,
-    descriptors: tuple | None = None, descriptor_weight: float = 0.0,
-    curvature: tuple | None = None, curvature_weight: float = 0.0,
-) -> dict:
-    """Ground-truth-free energy of a map.
+ENERGY_EPS = 1e-3
+"""Added to every term before the product, so that a term near 0 (a map without turned
+triangles) does not make the energy 0 whatever the other terms say."""
 
-    ``energy = distortion + flip_weight * flipped + descriptor_weight * descriptor
-    + curvature_weight * curvature``: geodesic distortion on the probe's sample pairs,
-    share of turned-over triangles, and :func:`descriptor_residual` of the given
-    ``(desc_source, desc_target, mass_source, mass_target)`` tuples: ``descriptors``
-    (intrinsic, e.g. WKS) and ``curvature`` (smoothed mean curvature,
-    :func:`ilc.spectral.descriptors.smoothed_curvature`).
+
+def uncovered_area(source: Shape, target: Shape, point_map: np.ndarray, radius: float = 0.01) -> float:
+    """Area share of the target that no image vertex comes close to.
+
+    A target vertex is uncovered when no source vertex maps within ``radius``
+    (Euclidean, relative to the target's sqrt(area)) of it. Where the source is
+    coarser than the target, the radius grows with the ratio of their relative mean
+    edge lengths, so that a bijective map covers the same share at any resolution.
+
+    Why: a map that is wrong in a part (both front legs sent to one leg, a tail
+    folded onto the body) leaves that part of the target uncovered, while distances
+    and orientation change only near the seam. Measured on the cheap maps of every
+    hypothesis (all 284 TOSCA_r pairs, every 2nd FAUST_r pair): picking by this term
+    alone gives a mean error of 5.04 / 3.93 (TOSCA_r / FAUST_r), by the distortion alone
+    7.68 / 8.90, by the weighted-sum energy 5.09 / 2.35.
+
+    Parameters
+    ----------
+    point_map : (n_source,) int
+        Target vertex of each source vertex.
+    radius : float
+        Relative to sqrt(target area).
+
+    Returns
+    -------
+    float in [0, 1]: ~0.27 for a good map between two 5k-vertex meshes at radius 0.01
+    (vertices between images), more for a map that misses parts.
+    """
+    from scipy.spatial import cKDTree
+
+    scale = max(1.0, (source.mean_edge_length / source.sqrt_area) / (target.mean_edge_length / target.sqrt_area))
+    images = target.vertices[np.unique(np.asarray(point_map, dtype=np.int64))]
+    r = radius * scale * target.sqrt_area
+    dist, _ = cKDTree(images).query(target.vertices, distance_upper_bound=r)
+    area = target.vertex_areas
+    return float(area[~np.isfinite(dist)].sum() / area.sum())
+
+
+def combine_energy(terms: dict, weights: dict, form: str = "product") -> float:
+    """The energy from its terms: ``sum_t weights[t] * terms[t]`` (``form="sum"``) or
+    ``prod_t (terms[t] + ENERGY_EPS) ** weights[t]`` (``"product"``), over the terms with a
+    positive weight.
+
+    The product compares the maps of one pair term by term in proportion, so a term that is
+    high for every map of a pair (the curvature residual between two cats, which differ in
+    parts) does not drown a term that tells the maps apart (distortion, coverage). Measured on
+    the cheap maps of every hypothesis (all 284 TOSCA_r pairs, every 2nd FAUST_r pair), with
+    the weights of :class:`ilc.pipeline.PipelineConfig`: mean error of the picked map 4.09 /
+    2.34 (TOSCA_r / FAUST_r) for the product against 5.09 / 2.35 for the sum; the best
+    hypothesis of each pair would give 3.21 / 2.31.
+    """
+    used = {k: w for k, w in weights.items() if w > 0}
+    if form == "sum":
+        return float(sum(w * terms[k] for k, w in used.items()))
+    return float(np.exp(sum(w * np.log(terms[k] + ENERGY_EPS) for k, w in used.items())))
+
+
+def map_energy(
+    source: Shape, target: Shape, point_map: np.ndarray, probe: DistortionProbe, weights: dict,
+    descriptors: tuple | None = None, curvature: tuple | None = None, coverage_radius: float = 0.01,
+    form: str = "sum",
+) -> dict:
+    """Ground-truth-free energy of a map: a weighted sum or product of its terms (:func:`combine_energy`).
+
+    Terms: ``distortion`` (geodesic, on the probe's sample pairs), ``flipped`` (share of
+    turned-over triangles), ``uncovered`` (:func:`uncovered_area`), and
+    :func:`descriptor_residual` of the given ``(desc_source, desc_target, mass_source,
+    mass_target)`` tuples: ``descriptor`` (intrinsic, e.g. WKS) and ``curvature``
+    (smoothed mean curvature, :func:`ilc.spectral.descriptors.smoothed_curvature`).
+    Lower is better; energies compare maps of the same pair.
 
     Why curvature: a body turned round (front to back) keeps geodesic distances and
     orientation, and its wave kernel signatures differ only a little; mean curvature
@@ -140,22 +202,30 @@ def map_energy(
     34 / 37 and the distortion in 25 / 37.
     Mean curvature is extrinsic, but bending a limb changes it only at the joint.
 
+    Parameters
+    ----------
+    weights : dict
+        Weight (sum) or exponent (product) of each term (``distortion``, ``flipped``,
+        ``uncovered``, ``descriptor``, ``curvature``); a term with weight 0 or without its
+        descriptors is left out.
+    form : {"sum", "product"}
+
     Returns
     -------
-    dict with ``energy``, ``distortion``, ``flipped``, ``descriptor``, ``curvature``
-    (nan where not given).
+    dict with ``energy`` and every term (descriptor terms nan where not given); terms with
+    weight 0 are reported but not in the energy.
     """
-    dist = probe.distortion(target, point_map)
-    flip = flipped_fraction(source, target, point_map)
-    desc = curv = float("nan")
-    energy = dist + flip_weight * flip
+    nan = float("nan")
+    terms = {"distortion": probe.distortion(target, point_map),
+             "flipped": flipped_fraction(source, target, point_map),
+             "uncovered": uncovered_area(source, target, point_map, coverage_radius),
+             "descriptor": nan, "curvature": nan}
     if descriptors is not None:
-        desc = descriptor_residual(*descriptors, point_map)
-        energy += descriptor_weight * desc
+        terms["descriptor"] = descriptor_residual(*descriptors, point_map)
     if curvature is not None:
-        curv = descriptor_residual(*curvature, point_map)
-        energy += curvature_weight * curv
-    return {"energy": energy, "distortion": dist, "flipped": flip, "descriptor": desc, "curvature": curv}
+        terms["curvature"] = descriptor_residual(*curvature, point_map)
+    used = {k: w for k, w in weights.items() if np.isfinite(terms.get(k, nan))}
+    return {"energy": combine_energy(terms, used, form), **terms}
 
 
 @dataclass
