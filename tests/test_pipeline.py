@@ -86,8 +86,8 @@ def test_verification_rejects_the_turned_round_map(faust, pair, tmp_path_factory
     assert np.isfinite(corr.energy["descriptor"])
     from ilc.pipeline import PipelineConfig
 
-    old = PipelineConfig(descriptor_weight=0.0, curvature_weight=0.0, symmetry_swaps=0, recheck=2,
-                         recheck_margin=0.25, relocate_swaps=False, repair_rounds=0)
+    old = PipelineConfig(descriptor_weight=0.0, curvature_weight=0.0, coverage_weight=0.0, symmetry_swaps=0,
+                         recheck=2, recheck_margin=0.25, relocate_swaps=False, repair_rounds=0)
     turned = correspond(a, b, config=old)
     assert 100 * map_error(turned.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes
 
@@ -131,11 +131,11 @@ def test_repair_fixes_a_limb_sent_to_its_mirror_partner(faust, pair, tmp_path_fa
     gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt5"))
     error = lambda corr: 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt)  # noqa: E731
     assert error(correspond(a, b)) < 5.0
-    corr = correspond(a, b, config=PipelineConfig(curvature_weight=0.0))
+    corr = correspond(a, b, config=PipelineConfig(curvature_weight=0.0, coverage_weight=0.0))
     assert corr.repairs and all(r.startswith("swap") for r in corr.repairs)
     assert error(corr) < 5.0
     plain = correspond(a, b, config=PipelineConfig(repair_rounds=0, relocate_swaps=False, curvature_weight=0.0,
-                                                   recheck_guard=False))
+                                                   coverage_weight=0.0, recheck_guard=False))
     assert not plain.repairs
     assert error(plain) > 20  # the failure it fixes
 

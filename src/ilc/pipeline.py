@@ -77,7 +77,11 @@ class PipelineConfig:
     (``benchmarks/results/*.auto_product.jsonl``): TOSCA_r 3.81 -> 3.46 (maps with error > 5:
     41 -> 29), FAUST_r 1.92 -> 2.43 (four bodies turned round, error ~53, that the sum's
     heavily weighted curvature residual rejects); so the sum stays the default and the
-    product is there for shapes that differ in parts (animals).
+    product is there for shapes that differ in parts (animals). ``coverage_weight``: the
+    uncovered share in the sum, 0 by default; at 1.0 (``*.auto_sumcov.jsonl``) TOSCA_r
+    3.81 -> 3.59 (8 pairs better by > 0.5, 1 worse) but FAUST_r loses two turned-round pairs
+    (tr_reg_032 -> 096, 086 -> 092): the term adds ~0.15 to every energy, so the 5 % "none"
+    discount grows with it and lets the turned "none" map win.
     ``recheck_guard``: where the refined recheck overturns the verification's choice,
     the new winner must pass the same distortion guard as a swap (``swap_guard``) against
     the map of the verification's choice: a map with one limb pair exchanged can score
