@@ -72,8 +72,9 @@ class PipelineConfig:
     of: a map wrong in a part leaves part of the target uncovered; in the sum it has
     ``coverage_weight``, 0 by default). The product's weights come from a grid over them,
     scored by the mean error of the cheap map each would pick among every hypothesis of all
-    284 TOSCA_r pairs and every 2nd FAUST_r pair, in a flat part of it (the two means add up
-    to 6.43 there, 6.50 on average over its grid neighbours, 7.44 for the sum). Full lists
+    284 TOSCA_r pairs and every 2nd FAUST_r pair (``benchmarks/energy_design.py``), in a flat
+    part of it (the two means add up to 6.43 with these exponents, half of the grid point
+    (1, 2, 2, 0.5, 4) whose grid neighbours average 6.49; 7.44 for the sum). Full lists
     (``benchmarks/results/*.auto_product.jsonl``): TOSCA_r 3.81 -> 3.46 (maps with error > 5:
     41 -> 29), FAUST_r 1.92 -> 2.43 (four bodies turned round, error ~53, that the sum's
     heavily weighted curvature residual rejects); so the sum stays the default and the

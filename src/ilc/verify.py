@@ -134,7 +134,7 @@ def uncovered_area(source: Shape, target: Shape, point_map: np.ndarray, radius: 
     Why: a map that is wrong in a part (both front legs sent to one leg, a tail
     folded onto the body) leaves that part of the target uncovered, while distances
     and orientation change only near the seam. Measured on the cheap maps of every
-    hypothesis (all 284 TOSCA_r pairs, every 2nd FAUST_r pair): picking by this term
+    hypothesis (all 284 TOSCA_r pairs, every 2nd FAUST_r pair; ``benchmarks/energy_design.py``): picking by this term
     alone gives a mean error of 5.04 / 3.93 (TOSCA_r / FAUST_r), by the distortion alone
     7.68 / 8.90, by the weighted-sum energy 5.09 / 2.35.
 
@@ -168,7 +168,7 @@ def combine_energy(terms: dict, weights: dict, form: str = "product") -> float:
     The product compares the maps of one pair term by term in proportion, so a term that is
     high for every map of a pair (the curvature residual between two cats, which differ in
     parts) does not drown a term that tells the maps apart (distortion, coverage). Measured on
-    the cheap maps of every hypothesis (all 284 TOSCA_r pairs, every 2nd FAUST_r pair), with
+    the cheap maps of every hypothesis (all 284 TOSCA_r pairs, every 2nd FAUST_r pair; ``benchmarks/energy_design.py``), with
     the weights of :class:`ilc.pipeline.PipelineConfig`: mean error of the picked map 4.09 /
     2.34 (TOSCA_r / FAUST_r) for the product against 5.09 / 2.35 for the sum; the best
     hypothesis of each pair would give 3.21 / 2.31.
