@@ -56,6 +56,8 @@ def record(collection: str, every: int, out: str):
                 img = m[p100.samples]
                 d = np.stack([_distances_from(sb, int(v))[img] for v in img]) / sb.sqrt_area
                 ad = np.abs(0.5 * (d + d.T) - p100.distances)[iu]
+                # coverage at three radii from one query (ilc.verify.uncovered_area is one radius,
+                # widened where the source is coarser: nearly the same on these equal-resolution pairs)
                 dist, _ = cKDTree(sb.vertices[m]).query(sb.vertices)
                 dist /= sb.sqrt_area
                 area = sb.vertex_areas
@@ -88,7 +90,7 @@ def report(paths):
     from ilc.verify import combine_energy
 
     w = {("unc0.01" if k == "uncovered" else k): v for k, v in PRODUCT_WEIGHTS.items()}
-    rows.append(("product energy, the configured exponents", [_pick(s, lambda h: combine_energy(h, w)).mean() for s in sets]))
+    rows.append(("product energy, the configured exponents", [_pick(s, lambda h: combine_energy(h, w, "product")).mean() for s in sets]))
     for label, v in rows:
         print(f"{label:<40}" + "".join(f"{x:>10.3f}" for x in v))
     # the product over the grid of exponents

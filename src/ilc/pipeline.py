@@ -238,7 +238,7 @@ def _spectrum(shape: Shape, cfg: PipelineConfig) -> _Spectrum:
     mass = np.asarray(M.diagonal()).ravel()
     desc = wks(evals, evecs, cfg.n_wks)[:, :: cfg.wks_stride]
     curv = None
-    if cfg.curvature_weight > 0:
+    if _weights(cfg).get("curvature", 0) > 0:  # the weight of the configured energy form
         times = relative_times(evals, cfg.curvature_times)
         curv = normalize_descriptors(smoothed_curvature(shape.mean_curvature, evals, evecs, mass, times), mass)
     return _Spectrum(evals, evecs, mass, normalize_descriptors(desc, M), curv)
@@ -490,10 +490,10 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
     best = results[order[0]]
     if verify and len(order) > 1:
         if cfg.energy_form == "product":  # only the ratio of two products means anything
-            gap = 0.01 * (results[order[1]]["energy"] / max(best["energy"], 1e-300) - 1.0) / 0.05
+            margin = (results[order[1]]["energy"] / max(best["energy"], 1e-300) - 1.0) / 0.05
         else:
-            gap = results[order[1]]["energy"] - best["energy"]
-        confidence = float(1 - np.exp(-max(gap, 0.0) / 0.01))
+            margin = (results[order[1]]["energy"] - best["energy"]) / 0.01
+        confidence = float(1 - np.exp(-max(margin, 0.0)))
     else:
         confidence = float("nan")
     report = [

@@ -5,9 +5,10 @@ a near-isometry preserves geodesic distances; a left/right mirror map turns over
 almost every triangle while a correct map turns over almost none; and a right map
 carries fine-scale descriptors (WKS, and the mean curvature at a few scales) to where
 they match; and a right map covers the whole target, while one wrong in a part (two legs
-sent to one) leaves the rest uncovered. Pairwise distances alone cannot tell a map from its mirror (the orientation
-test can), and neither they nor the orientation test can tell a body from the same body
-turned round (the descriptor residuals can, the curvature one best).
+sent to one) leaves the rest uncovered. Pairwise distances alone cannot tell a map from
+its mirror (the orientation test can), and neither they nor the orientation test can tell
+a body from the same body turned round (the descriptor residuals can, the curvature one
+best).
 """
 
 from __future__ import annotations
@@ -160,7 +161,7 @@ def uncovered_area(source: Shape, target: Shape, point_map: np.ndarray, radius: 
     return float(area[~np.isfinite(dist)].sum() / area.sum())
 
 
-def combine_energy(terms: dict, weights: dict, form: str = "product") -> float:
+def combine_energy(terms: dict, weights: dict, form: str = "sum") -> float:
     """The energy from its terms: ``sum_t weights[t] * terms[t]`` (``form="sum"``) or
     ``prod_t (terms[t] + ENERGY_EPS) ** weights[t]`` (``"product"``), over the terms with a
     positive weight.
