@@ -90,7 +90,7 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
         t0 = time.perf_counter()
         sel = select_hypothesis(sa, sb, mode, 0, cfg)
         t_sel = time.perf_counter() - t0
-        extra = {"hypothesis": sel.name}
+        extra = {"hypothesis": sel.name, "energy_form": sel.energy_form}
         if mode == "auto":
             errs = [100 * map_error(m, vts_a, gt) for m in sel.maps]
             extra["hypothesis_errors"] = errs

@@ -46,7 +46,9 @@ def record(collection: str, every: int, out: str):
             t0 = time.perf_counter()
             sa, sb = col.shape(a), col.shape(b)
             gt = GroundTruthDistances(sb, col.correspondence(b), f"{col.name}-{b}")
-            sel = select_hypothesis(sa, sb, "auto", 0, PipelineConfig())
+            # the sum the stored records were made with (no coverage term, no product gate),
+            # so that "weighted sum of the pipeline" stays that sum
+            sel = select_hypothesis(sa, sb, "auto", 0, PipelineConfig(coverage_weight=0.0, product_gate=None))
             p100 = sa.memo("design_probe", 100, lambda: DistortionProbe.build(sa, 100))
             op = sa.memo("design_orientation", 200, lambda: OrientationProbe.build(sa, 200))
             iu = np.triu_indices(100, 1)

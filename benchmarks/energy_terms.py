@@ -130,7 +130,7 @@ def main():
     done = set()
     if os.path.exists(out_path):
         done = {tuple(json.loads(line)["pair"]) for line in open(out_path)}
-    cfg = PipelineConfig(curvature_weight=0.0)
+    cfg = PipelineConfig(curvature_weight=0.0, coverage_weight=0.0)  # the energy of the stored records
     with open(out_path, "a") as f:
         for a, b in pairs:
             if (a, b) in done:

@@ -117,8 +117,9 @@ def test_match_json_map_file_and_pictures(tmp_path):
     assert any(h["name"].startswith("relocated, swap") for h in res["hypotheses"])
     assert "repair" in res["timings"]
     # every energy term is reported (curvature and coverage included), and the default energy
-    # is their weighted sum (coverage weighted 0)
+    # is their weighted sum (this pair of similar shapes is not switched to the product)
     e = res["energy"]
+    assert res["energy_form"] == "sum"
     assert all(np.isfinite(e[k]) for k in ("distortion", "flipped", "uncovered", "descriptor", "curvature"))
     assert all(np.isfinite(h["curvature"]) and 0 < h["uncovered"] < 1 for h in res["hypotheses"])
     from ilc.pipeline import PipelineConfig
@@ -149,7 +150,9 @@ def test_match_product_energy_and_bad_energy():
     src, tgt = _example_paths()
     r = runner.invoke(app, ["match", str(src), str(tgt), "--energy", "product", "--no-repair", "--json"])
     assert r.exit_code == 0, r.output
-    e = json.loads(r.stdout)["energy"]
+    res = json.loads(r.stdout)
+    e = res["energy"]
+    assert res["energy_form"] == "product"
     total = np.prod([(e[k] + ENERGY_EPS) ** w for k, w in PRODUCT_WEIGHTS.items()])
     assert abs(total / e["energy"] - 1) < 1e-9
     r = runner.invoke(app, ["match", str(src), str(tgt), "--energy", "max"])

@@ -152,7 +152,7 @@ def test_curvature_term_rejects_the_turned_round_map(faust, pair, tmp_path_facto
     corr = correspond(a, b)
     assert np.isfinite(corr.energy["curvature"])
     assert 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt) < 5.0
-    without = correspond(a, b, config=PipelineConfig(curvature_weight=0.0))
+    without = correspond(a, b, config=PipelineConfig(curvature_weight=0.0, coverage_weight=0.0))
     assert np.isnan(without.energy["curvature"])
     assert 100 * map_error(without.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes
 
@@ -160,7 +160,7 @@ def test_curvature_term_rejects_the_turned_round_map(faust, pair, tmp_path_facto
 @pytest.mark.parametrize("pair", [("michael13", "michael7"), ("michael10", "michael9")])
 def test_product_energy_keeps_the_map_right_in_every_part(tosca, pair, tmp_path_factory):
     """TOSCA_r pairs where the weighted-sum energy kept a map with a limb pair wrong
-    (error ~15, benchmarks/results/TOSCA_r.auto.jsonl): its curvature and WKS residuals were a
+    (error ~15, benchmarks/results/TOSCA_r.auto_nocov.jsonl): its curvature and WKS residuals were a
     little lower, while the right map stretched distances less; the product energy compares
     the terms in proportion and keeps the right one (TOSCA_r.auto_product.jsonl)."""
     from ilc.pipeline import PipelineConfig
@@ -169,6 +169,58 @@ def test_product_energy_keeps_the_map_right_in_every_part(tosca, pair, tmp_path_
     gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt8"))
     error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence(pair[0]), gt)  # noqa: E731
     corr = correspond(a, b, config=PipelineConfig(energy_form="product"))
-    assert error(corr) < 3.0
+    assert error(corr) < 3.0 and corr.energy_form == "product"
     assert 0 < corr.energy["uncovered"] < 1
-    assert error(correspond(a, b)) > 10  # the failure it fixes
+    # the failure it fixes: the sum as it was (no coverage term, no product gate)
+    assert error(correspond(a, b, config=PipelineConfig(coverage_weight=0.0, product_gate=None))) > 10
+
+
+@pytest.mark.parametrize("collection,pair", [("faust", ("tr_reg_007", "tr_reg_008")),
+                                             ("tosca", ("michael13", "michael7"))])
+def test_coverage_term_keeps_the_map_right_in_every_part(request, collection, pair, tmp_path_factory):
+    """Pairs where the sum without the coverage term kept a map with a part sent to the
+    wrong place (error 27.1 / 14.3, benchmarks/results/*.auto_nocov.jsonl); with the
+    uncovered share of the target in the sum (weight 1, half of it on the cheap maps) the
+    default keeps the right one (*.auto_cov.jsonl: 2.5 / 0.9)."""
+    from ilc.pipeline import PipelineConfig
+
+    col = request.getfixturevalue(collection)
+    a, b = col.shape(pair[0]), col.shape(pair[1])
+    gt = GroundTruthDistances(b, col.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt9"))
+    error = lambda corr: 100 * map_error(corr.point_map, col.correspondence(pair[0]), gt)  # noqa: E731
+    corr = correspond(a, b)
+    assert error(corr) < 4.0 and corr.energy_form == "sum"
+    assert error(correspond(a, b, config=PipelineConfig(coverage_weight=0.0, product_gate=None))) > 10
+
+
+@pytest.mark.parametrize("pair", [("cat2", "cat4"), ("cat1", "cat7")])
+def test_product_gate_verifies_dissimilar_shapes_with_the_product(tosca, pair, tmp_path_factory):
+    """Cat pairs whose every cheap map leaves a curvature residual above ``product_gate``: the
+    sum kept a map wrong in a part (8.2 / 7.5, benchmarks/results/TOSCA_r.auto_cov.jsonl, no gate); the
+    gate switches the pair to the product energy, which keeps a better one (3.2 / 4.5)."""
+    from ilc.pipeline import PipelineConfig
+
+    a, b = tosca.shape(pair[0]), tosca.shape(pair[1])
+    gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt10"))
+    error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence(pair[0]), gt)  # noqa: E731
+    corr = correspond(a, b)
+    assert corr.energy_form == "product"
+    first = [h["curvature"] for h in corr.hypotheses if not h["name"].startswith("relocated")]
+    assert min(first) > PipelineConfig().product_gate  # the hypotheses before the re-placed ones
+    assert error(corr) < 5.0
+    without = correspond(a, b, config=PipelineConfig(product_gate=None))
+    assert without.energy_form == "sum" and error(without) > 7.0
+
+
+def test_none_discount_does_not_grow_with_the_coverage_term():
+    """The "none" hypothesis is discounted by a share of its energy without the coverage part:
+    two maps differing only in their uncovered share get the same discount."""
+    from ilc.pipeline import PipelineConfig, _ranking
+
+    cfg = PipelineConfig(coverage_weight=1.0, none_prior=0.05)
+    low, high = {"energy": 0.5, "uncovered": 0.1}, {"energy": 0.7, "uncovered": 0.3}
+    discount = lambda e: e["energy"] - _ranking("none", e, cfg)  # noqa: E731
+    assert discount(low) == pytest.approx(discount(high)) == pytest.approx(0.05 * 0.4)
+    assert _ranking("landmarks-0", high, cfg) == 0.7
+    # on a cheap map the coverage part has its verification weight (half by default)
+    assert _ranking("none", high, cfg, cheap=True) == pytest.approx(0.7 - 0.05 * (0.7 - 0.15))

@@ -178,8 +178,9 @@ def match(
         False, "--no-repair", help="Skip the symmetric-swap hypotheses and the repair round: faster, more limb swaps left."
     ),
     energy: str = typer.Option(
-        "sum", "--energy",
-        help="Verification energy: sum (default; best on humans) or product (with coverage; better where shapes differ in parts, e.g. animals).",
+        "auto", "--energy",
+        help="Verification energy: auto (default: the sum, or the product where the shapes differ in parts), "
+        "sum (everywhere; best on humans) or product (everywhere; better on animals).",
     ),
 ):
     """Dense point-to-point map from SOURCE to TARGET."""
@@ -205,9 +206,9 @@ def match(
             # file indices -> indices of the kept meshes
             lm = _to_internal_pairs(pairs, source, target, lm)
         prog.stage("landmarks, verification, refinement")
-        if energy not in ("sum", "product"):
-            _fail(f"unknown energy '{energy}' (choose from sum, product)")
-        config = PipelineConfig(energy_form=energy)
+        if energy not in ("auto", "sum", "product"):
+            _fail(f"unknown energy '{energy}' (choose from auto, sum, product)")
+        config = PipelineConfig() if energy == "auto" else PipelineConfig(energy_form=energy, product_gate=None)
         if no_repair:
             config.relocate_swaps, config.repair_rounds = False, 0
         corr = correspond(source, target, method=method, landmarks=lm, seed=seed, config=config)
@@ -233,6 +234,7 @@ def match(
                         "hypothesis": corr.hypothesis,
                         "repairs": corr.repairs,
                         "energy": corr.energy,
+                        "energy_form": corr.energy_form,
                         "hypotheses": [
                             {k: h[k] for k in ("name", *ENERGY_KEYS)} for h in corr.hypotheses
                         ],
