@@ -13,9 +13,12 @@ The steps, each timed in ``Correspondence.timings``:
    kernel maps at the landmarks, Laplacian commutativity, orientation term),
    then a sampled ZoomOut to a medium basis.
 4. Verification without ground truth (:mod:`ilc.verify`): geodesic distortion
-   on sample pairs, the share of triangles turned over, and how well the map
-   carries the wave kernel signatures and the mean curvature smoothed at a few
-   scales (the term that tells a body from the same body turned round). The best
+   on sample pairs, the share of triangles turned over, the share of the target
+   left uncovered, and how well the map carries the wave kernel signatures and the
+   mean curvature smoothed at a few scales (the term that tells a body from the same
+   body turned round), weighted and summed; where no map can make the curvature
+   residual small (shapes that differ in parts) the pair is scored by the weighted
+   product of the terms instead (``PipelineConfig.product_gate``). The best
    few are refined and scored again;
    the lowest energy wins, so a wrong landmark set only wins if it also looks
    like a better map ("no landmarks" is always a candidate), and a refined map that
