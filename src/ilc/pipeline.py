@@ -92,7 +92,7 @@ class PipelineConfig:
     98 switched pairs fall back to the sum, none changes by > 0.5) and switches 9 FAUST_r pairs,
     all unchanged. On other shapes a human pair can be switched and turned round; 0.034 would
     switch no FAUST_r pair (TOSCA_r 3.67). None: the sum everywhere.
-    ``coverage_weight``: the uncovered share in the sum; ``coverage_in_verification``
+    ``coverage_weight``: the uncovered share in the sum; ``verification_coverage_factor``
     scales it on the cheap maps (their coverage is noisy: at full weight it preferred a
     turned-round cheap map on FAUST_r tr_reg_086 -> tr_reg_092). Full lists, without the
     gate (``*.auto_cov.jsonl``): FAUST_r 1.92 -> 1.84 (tr_reg_007 -> 008 27.1 -> 2.5),
@@ -167,7 +167,7 @@ class PipelineConfig:
     curvature_in_verification: bool = True
     curvature_times: tuple = (0.0005, 0.002, 0.008, 0.03)
     coverage_weight: float = 1.0
-    coverage_in_verification: float = 0.5
+    verification_coverage_factor: float = 0.5
     coverage_radius: float = 0.01
     energy_form: str = "sum"
     product_gate: float | None = 0.0275
@@ -342,7 +342,7 @@ def _ranking(name: str, energy: dict, cfg: PipelineConfig, cheap: bool = False) 
         return energy["energy"]
     if cfg.energy_form == "product":
         return energy["energy"] * (1.0 - cfg.none_prior)
-    coverage = cfg.coverage_weight * energy["uncovered"] * (cfg.coverage_in_verification if cheap else 1.0)
+    coverage = cfg.coverage_weight * energy["uncovered"] * (cfg.verification_coverage_factor if cheap else 1.0)
     return energy["energy"] - cfg.none_prior * (energy["energy"] - coverage)
 
 
@@ -351,14 +351,14 @@ def _energy(source: Shape, target: Shape, point_map, probe, descriptors, cfg: Pi
     """:func:`ilc.verify.map_energy` with the configured weights; ``descriptors`` from :func:`_energy_terms`.
 
     ``cheap``: a verification map (k_verify), its coverage weight scaled by
-    ``coverage_in_verification``.
+    ``verification_coverage_factor``.
     """
     from .verify import map_energy
 
     wks, curvature = descriptors
     weights = _weights(cfg)
     if cheap and cfg.energy_form == "sum":
-        weights["uncovered"] *= cfg.coverage_in_verification
+        weights["uncovered"] *= cfg.verification_coverage_factor
     return map_energy(source, target, point_map, probe, weights, wks, curvature, cfg.coverage_radius,
                       cfg.energy_form)
 
