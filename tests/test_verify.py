@@ -108,3 +108,14 @@ def test_descriptor_residual_is_zero_for_identity_small_for_truth_and_scale_free
     big = Shape(b.vertices * 10.0, b.faces)
     dbig, mbig = desc(big)
     assert abs(descriptor_residual(da[va], dbig, ma[va], mbig, vb) - truth) < 1e-6
+
+
+def test_combine_energy_leaves_out_terms_without_a_value():
+    """A descriptor term that was not computed (nan) is left out of the sum and the product,
+    as a term with weight 0 is; it must not turn the energy into nan."""
+    from ilc.verify import ENERGY_EPS, combine_energy
+
+    terms = {"distortion": 0.04, "flipped": 0.1, "descriptor": float("nan")}
+    weights = {"distortion": 1.0, "flipped": 0.5, "descriptor": 8.0}
+    assert combine_energy(terms, weights, "sum") == pytest.approx(0.04 + 0.05)
+    assert combine_energy(terms, weights, "product") == pytest.approx((0.04 + ENERGY_EPS) * (0.1 + ENERGY_EPS) ** 0.5)

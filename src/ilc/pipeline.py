@@ -342,7 +342,7 @@ def _ranking(name: str, energy: dict, cfg: PipelineConfig, cheap: bool = False) 
         return energy["energy"]
     if cfg.energy_form == "product":
         return energy["energy"] * (1.0 - cfg.none_prior)
-    coverage = cfg.coverage_weight * energy["uncovered"] * (cfg.verification_coverage_factor if cheap else 1.0)
+    coverage = _weights(cfg, cheap)["uncovered"] * energy["uncovered"]
     return energy["energy"] - cfg.none_prior * (energy["energy"] - coverage)
 
 
@@ -350,26 +350,24 @@ def _energy(source: Shape, target: Shape, point_map, probe, descriptors, cfg: Pi
             cheap: bool = False) -> dict:
     """:func:`ilc.verify.map_energy` with the configured weights; ``descriptors`` from :func:`_energy_terms`.
 
-    ``cheap``: a verification map (k_verify), its coverage weight scaled by
-    ``verification_coverage_factor``.
+    ``cheap``: a verification map (k_verify), see :func:`_weights`.
     """
     from .verify import map_energy
 
     wks, curvature = descriptors
-    weights = _weights(cfg)
-    if cheap and cfg.energy_form == "sum":
-        weights["uncovered"] *= cfg.verification_coverage_factor
-    return map_energy(source, target, point_map, probe, weights, wks, curvature, cfg.coverage_radius,
+    return map_energy(source, target, point_map, probe, _weights(cfg, cheap), wks, curvature, cfg.coverage_radius,
                       cfg.energy_form)
 
 
-def _weights(cfg: PipelineConfig) -> dict:
-    """The weights of the configured energy form (sum: the distortion has weight 1)."""
+def _weights(cfg: PipelineConfig, cheap: bool = False) -> dict:
+    """The weights of the configured energy form (sum: the distortion has weight 1; on a
+    ``cheap`` verification map the coverage weight scaled by ``verification_coverage_factor``)."""
     if cfg.energy_form == "product":
         return dict(cfg.product_weights)
     if cfg.energy_form != "sum":
         raise InvalidArgumentError(f"energy_form must be 'sum' or 'product', got {cfg.energy_form!r}")
-    return {"distortion": 1.0, "flipped": cfg.flip_weight, "uncovered": cfg.coverage_weight,
+    coverage = cfg.coverage_weight * (cfg.verification_coverage_factor if cheap else 1.0)
+    return {"distortion": 1.0, "flipped": cfg.flip_weight, "uncovered": coverage,
             "descriptor": cfg.descriptor_weight, "curvature": cfg.curvature_weight}
 
 

@@ -164,7 +164,7 @@ def uncovered_area(source: Shape, target: Shape, point_map: np.ndarray, radius: 
 def combine_energy(terms: dict, weights: dict, form: str = "sum") -> float:
     """The energy from its terms: ``sum_t weights[t] * terms[t]`` (``form="sum"``) or
     ``prod_t (terms[t] + ENERGY_EPS) ** weights[t]`` (``"product"``), over the terms with a
-    positive weight.
+    positive weight and a value (a descriptor term not computed is nan and left out).
 
     The product compares the maps of one pair term by term in proportion, so a term that is
     high for every map of a pair (the curvature residual between two cats, which differ in
@@ -174,7 +174,7 @@ def combine_energy(terms: dict, weights: dict, form: str = "sum") -> float:
     2.34 (TOSCA_r / FAUST_r) for the product against 5.09 / 2.35 for the sum; the best
     hypothesis of each pair would give 3.21 / 2.31.
     """
-    used = {k: w for k, w in weights.items() if w > 0}
+    used = {k: w for k, w in weights.items() if w > 0 and np.isfinite(terms.get(k, np.nan))}
     if form == "sum":
         return float(sum(w * terms[k] for k, w in used.items()))
     return float(np.exp(sum(w * np.log(terms[k] + ENERGY_EPS) for k, w in used.items())))
@@ -225,8 +225,7 @@ def map_energy(
         terms["descriptor"] = descriptor_residual(*descriptors, point_map)
     if curvature is not None:
         terms["curvature"] = descriptor_residual(*curvature, point_map)
-    used = {k: w for k, w in weights.items() if np.isfinite(terms.get(k, nan))}
-    return {"energy": combine_energy(terms, used, form), **terms}
+    return {"energy": combine_energy(terms, weights, form), **terms}
 
 
 @dataclass
