@@ -212,6 +212,48 @@ def test_product_gate_verifies_dissimilar_shapes_with_the_product(tosca, pair, t
     assert without.energy_form == "sum" and error(without) > 7.0
 
 
+@pytest.mark.parametrize("collection,pair,off", [
+    ("tosca", ("michael14", "michael2"), {"distortion_veto": None}),
+    ("tosca", ("michael10", "michael9"), {"distortion_veto": None}),
+    ("faust", ("tr_reg_023", "tr_reg_048"), {"veto_depth": 3}),
+])
+def test_distortion_veto_replaces_a_map_with_a_limb_mirrored(request, collection, pair, off, tmp_path_factory):
+    """Pairs where the energy kept a refined map with a limb pair exchanged (15.7 / 15.4 / 23.0,
+    benchmarks/results/*.auto_noveto.jsonl): a contender of the recheck keeps distances clearly
+    better, and the veto picks it (< 5); on tr_reg_023 -> 048 that contender is the 4th or 5th
+    verified hypothesis, seen only by the veto (``veto_depth``)."""
+    from ilc.pipeline import PipelineConfig
+
+    col = request.getfixturevalue(collection)
+    a, b = col.shape(pair[0]), col.shape(pair[1])
+    gt = GroundTruthDistances(b, col.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt11"))
+    error = lambda corr: 100 * map_error(corr.point_map, col.correspondence(pair[0]), gt)  # noqa: E731
+    assert error(correspond(a, b)) < 5.0
+    assert error(correspond(a, b, config=PipelineConfig(**off))) > 10.0
+
+
+def test_distortion_veto_needs_clearly_lower_distortion_and_no_more_flips(monkeypatch):
+    """The veto's rule on its own (distortions stubbed): a rival replaces the kept map only with
+    distortion <= distortion_veto x the kept one's and no larger share of turned triangles (a
+    mirror keeps distances but turns them over); among several, the lowest distortion wins."""
+    import ilc.pipeline as pipeline
+
+    cfg = pipeline.PipelineConfig(distortion_veto=0.8)
+    distortion = {"kept": 0.05, "mirror": 0.02, "close": 0.042, "clear": 0.039, "clearer": 0.03}
+    monkeypatch.setattr(pipeline, "_guard_distortion", lambda s, t, p2p, c: distortion[p2p])
+
+    def entry(name, flipped):
+        return (None, name, {"flipped": flipped}, {"name": name}, None)
+
+    kept = entry("kept", 0.10)
+    assert pipeline._distortion_veto(None, None, [kept, entry("mirror", 0.9)], kept, cfg) is kept
+    assert pipeline._distortion_veto(None, None, [kept, entry("close", 0.05)], kept, cfg) is kept
+    clear = entry("clear", 0.10)
+    assert pipeline._distortion_veto(None, None, [kept, clear], kept, cfg) is clear
+    clearer = entry("clearer", 0.08)
+    assert pipeline._distortion_veto(None, None, [clear, kept, clearer], kept, cfg) is clearer
+
+
 def test_none_discount_does_not_grow_with_the_coverage_term():
     """The "none" hypothesis is discounted by a share of its energy without the coverage part:
     two maps differing only in their uncovered share get the same discount."""

@@ -27,7 +27,10 @@ The steps, each timed in ``Correspondence.timings``:
    direct heat-kernel-map matching (Eq. 8). Then a repair round: the refined map's
    landmark images with one symmetric pair (or all) exchanged are fitted and refined
    again, and replace the map if their energy is lower (a limb sent to its mirror
-   partner, or the body turned round, is fixed this way).
+   partner, or the body turned round, is fixed this way). Last the distortion veto: a
+   refined contender of step 4 (the first ``veto_depth``) that keeps geodesic distances
+   clearly better than the kept map, and turns no more triangles over, replaces it
+   (limbs exchanged that the WKS and curvature terms cannot see).
 6. Landmark pairs reported: each source landmark and its image under the final
    map, with a confidence (agreement with a detected target landmark).
 
@@ -103,6 +106,23 @@ class PipelineConfig:
     the new winner must pass the same distortion guard as a swap (``swap_guard``) against
     the map of the verification's choice: a map with one limb pair exchanged can score
     lower on the descriptor terms but stretches distances.
+    ``distortion_veto``: a refined contender of the recheck whose geodesic distortion
+    on ``guard_samples`` probe points is at most this share of the kept map's (after the repair), and which
+    turns no more triangles over, replaces it. Where the energy keeps a map with one limb
+    pair mirrored (a TOSCA_r human with the arms exchanged), the WKS and curvature terms cannot
+    see the mirror and often score it lower, but it stretches distances: the right map's
+    are 40 % lower (michael14 -> michael2: 0.025 against 0.044, michael10 -> michael9 0.027
+    against 0.047). At 0.8 (``benchmarks/results/*.auto_veto08.jsonl``) it also replaced a right
+    FAUST_r map by the body turned round, which kept distances better by a quarter (tr_reg_086 ->
+    tr_reg_092, 3.3 -> 54.4): distortion alone cannot tell a turned body from a right map, so only
+    a large margin counts. ``None`` turns it off.
+    ``veto_depth``: the veto also sees the verified hypotheses ranked ``recheck + 1`` to this
+    (refined too), which the energy does not choose from: letting the energy choose among 5
+    brought a turned-round map back (FAUST_r tr_reg_004 -> tr_reg_051, 2.0 -> 53.7), while the
+    veto on them fixed tr_reg_023 -> tr_reg_048 (23.0 -> 2.0; at 0.8 michael6 -> michael7 too).
+    The veto runs after the repair round: before it, it replaced a map with one limb pair
+    exchanged, which the repair fixes, by a turned-round body that keeps distances better than
+    the unrepaired map (tr_reg_007 -> tr_reg_049 under ICP, 3.8 -> 52.2).
     ``symmetry_swaps``: the best few matcher assignments are also tried with the
     target side moved by the target's own landmark symmetry
     (:func:`ilc.matching.self_symmetry`), which proposes the turned-round
@@ -164,6 +184,8 @@ class PipelineConfig:
     refine_samples: int = 2000
     curvature_weight: float = 16.0
     recheck_guard: bool = True
+    distortion_veto: float | None = 0.65
+    veto_depth: int = 5
     curvature_in_verification: bool = True
     curvature_times: tuple = (0.0005, 0.002, 0.008, 0.03)
     coverage_weight: float = 1.0
@@ -608,10 +630,35 @@ def _passes_guard(source: Shape, target: Shape, proposal, reference, cfg: Pipeli
     """
     if cfg.swap_guard is None:
         return True
+    return (_guard_distortion(source, target, proposal, cfg)
+            <= (1 + cfg.swap_guard) * _guard_distortion(source, target, reference, cfg))
+
+
+def _guard_distortion(source: Shape, target: Shape, point_map, cfg: PipelineConfig) -> float:
+    """Geodesic distortion of a map on ``guard_samples`` probe points (kept on the source)."""
     from .verify import DistortionProbe
 
     probe = source.memo("guard_probe", cfg.guard_samples, lambda: DistortionProbe.build(source, cfg.guard_samples))
-    return probe.distortion(target, proposal) <= (1 + cfg.swap_guard) * probe.distortion(target, reference)
+    return probe.distortion(target, point_map)
+
+
+def _distortion_veto(source, target, done, best, cfg: PipelineConfig):
+    """A refined contender that keeps distances clearly better than the energy's choice replaces it.
+
+    ``done``: (C, p2p, energy, hypothesis, score) of the refined contenders. A contender
+    replaces ``best`` where its guard distortion is at most ``distortion_veto`` times
+    best's and it turns no more triangles over (a mirror keeps distances as well as the
+    right map but reverses orientation).
+    """
+    d_best = _guard_distortion(source, target, best[1], cfg)
+    better = []
+    for d in done:
+        if d is best:
+            continue
+        g = _guard_distortion(source, target, d[1], cfg)
+        if g <= cfg.distortion_veto * d_best and d[2]["flipped"] <= best[2]["flipped"]:
+            better.append((g, d))
+    return min(better, key=lambda x: x[0])[1] if better else best
 
 
 def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineConfig):
@@ -687,16 +734,19 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         from .verify import DistortionProbe
 
         probe = selection.probe or DistortionProbe.build(source, cfg.probe_samples)
-        close = [r for r in ranked[: cfg.recheck] if r["score"] <= (1 + cfg.recheck_margin) * ranked[0]["score"]]
+        # the energy chooses among the first ``recheck`` contenders; the veto looks deeper
+        depth = max(cfg.recheck, cfg.veto_depth if cfg.distortion_veto is not None else 0)
+        close = [(i, r) for i, r in enumerate(ranked[:depth])
+                 if r["score"] <= (1 + cfg.recheck_margin) * ranked[0]["score"]]
         if len(close) > 1 and method != "hkm":
             # refine the close contenders and verify again: refined maps are cleaner, so the
             # energy separates a right map from a partly mirrored one better
-            done = []
-            for r in close:
+            done, deep = [], []
+            for i, r in close:
                 C_r, p2p_r = run(r["C"], r["pairs"])
                 e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
                 score = _ranking(r["name"], e, cfg)
-                done.append((C_r, p2p_r, e, r, score))
+                (done if i < cfg.recheck else deep).append((C_r, p2p_r, e, r, score))
             best = min(done, key=lambda d: d[4])
             plain = [d for d in done if not _is_swap(d[3]["name"])]
             if _is_swap(best[3]["name"]) and plain:
@@ -708,9 +758,11 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 # (a map with one limb pair exchanged can score lower on the descriptor terms)
                 if not _passes_guard(source, target, best[1], done[0][1], cfg):
                     best = done[0]
+            rivals = [d for d in done + deep if d is not best]
             C, p2p, energy, r, _ = best
             chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
         else:
+            rivals = []
             C, p2p = run(selection.fmap, selection.pairs)
             # the user gets a ground-truth-free quality figure for every map
             chosen["energy"] = _energy(source, target, p2p, probe, selection.descriptors, cfg)
@@ -723,6 +775,16 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             )
             if repairs:
                 chosen["energy"] = repaired_energy
+    if cfg.distortion_veto is not None and rivals:
+        with timer("refine"):
+            # after the repair: a map the repair can fix (one limb pair exchanged) is fixed
+            # there; a contender replacing it before would be a turned-round body as often
+            kept = (C, p2p, chosen["energy"], chosen, None)
+            pick = _distortion_veto(source, target, rivals + [kept], kept, cfg)
+            if pick is not kept:
+                C, p2p, energy, r, _ = pick
+                chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
+                repairs = []
     point_map = np.asarray(p2p, dtype=np.int64)
     with timer("landmark_pairs"):
         if selection.source_landmarks is not None:
