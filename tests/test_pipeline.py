@@ -172,7 +172,7 @@ def test_product_energy_keeps_the_map_right_in_every_part(tosca, pair, tmp_path_
     assert error(corr) < 3.0 and corr.energy_form == "product"
     assert 0 < corr.energy["uncovered"] < 1
     # the failure it fixes: the sum as it was (no coverage term, no product gate)
-    assert error(correspond(a, b, config=PipelineConfig(coverage_weight=0.0, product_gate=None))) > 10
+    assert error(correspond(a, b, config=PipelineConfig(coverage_weight=0.0, product_gate=None, distortion_veto=None))) > 10
 
 
 @pytest.mark.parametrize("collection,pair", [("faust", ("tr_reg_007", "tr_reg_008")),
@@ -190,7 +190,7 @@ def test_coverage_term_keeps_the_map_right_in_every_part(request, collection, pa
     error = lambda corr: 100 * map_error(corr.point_map, col.correspondence(pair[0]), gt)  # noqa: E731
     corr = correspond(a, b)
     assert error(corr) < 4.0 and corr.energy_form == "sum"
-    assert error(correspond(a, b, config=PipelineConfig(coverage_weight=0.0, product_gate=None))) > 10
+    assert error(correspond(a, b, config=PipelineConfig(coverage_weight=0.0, product_gate=None, distortion_veto=None))) > 10
 
 
 @pytest.mark.parametrize("pair", [("cat2", "cat4"), ("cat1", "cat7")])
