@@ -643,10 +643,10 @@ def _guard_distortion(source: Shape, target: Shape, point_map, cfg: PipelineConf
 
 
 def _distortion_veto(source, target, done, best, cfg: PipelineConfig):
-    """A refined contender that keeps distances clearly better than the energy's choice replaces it.
+    """A refined contender that keeps distances clearly better than the kept map replaces it.
 
-    ``done``: (C, p2p, energy, hypothesis, score) of the refined contenders. A contender
-    replaces ``best`` where its guard distortion is at most ``distortion_veto`` times
+    ``done``: (C, p2p, energy, hypothesis, score) of the refined contenders, ``best`` (the
+    kept map after the repair) among them or not. A contender replaces ``best`` where its guard distortion is at most ``distortion_veto`` times
     best's and it turns no more triangles over (a mirror keeps distances as well as the
     right map but reverses orientation).
     """
