@@ -645,10 +645,11 @@ def _guard_distortion(source: Shape, target: Shape, point_map, cfg: PipelineConf
 def _distortion_veto(source, target, done, best, cfg: PipelineConfig):
     """A refined contender that keeps distances clearly better than the kept map replaces it.
 
-    ``done``: (C, p2p, energy, hypothesis, score) of the refined contenders, ``best`` (the
-    kept map after the repair) among them or not. A contender replaces ``best`` where its guard distortion is at most ``distortion_veto`` times
-    best's and it turns no more triangles over (a mirror keeps distances as well as the
-    right map but reverses orientation).
+    ``done``: (C, p2p, energy, hypothesis, score) of the refined contenders; ``best``: the
+    kept map after the repair, in the same form (skipped if among them). A contender replaces
+    ``best`` where its guard distortion is at most ``distortion_veto`` times best's and it
+    turns no more triangles over (a mirror keeps distances as well as the right map but
+    reverses orientation).
     """
     d_best = _guard_distortion(source, target, best[1], cfg)
     better = []
@@ -780,7 +781,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             # after the repair: a map the repair can fix (one limb pair exchanged) is fixed
             # there; a contender replacing it before would be a turned-round body as often
             kept = (C, p2p, chosen["energy"], chosen, None)
-            pick = _distortion_veto(source, target, rivals + [kept], kept, cfg)
+            pick = _distortion_veto(source, target, rivals, kept, cfg)
             if pick is not kept:
                 C, p2p, energy, r, _ = pick
                 chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
