@@ -143,6 +143,26 @@ def test_match_no_repair_skips_the_swaps():
     assert not any("swap " in h["name"] for h in res["hypotheses"])
 
 
+def test_match_fast_uses_the_fast_settings(monkeypatch):
+    import ilc.pipeline as pipeline
+
+    seen = []
+    real = pipeline.correspond
+
+    def spy(*args, config=None, **kw):
+        seen.append(config)
+        return real(*args, config=config, **kw)
+
+    monkeypatch.setattr(pipeline, "correspond", spy)
+    src, tgt = _example_paths()
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--fast", "--no-repair", "--json"])
+    assert r.exit_code == 0, r.output
+    assert len(json.loads(r.stdout)["landmark_pairs"]) > 0
+    cfg = seen[0]
+    assert all(getattr(cfg, k) == v for k, v in pipeline.FAST.items())
+    assert cfg.repair_rounds == 0  # --no-repair still holds
+
+
 def test_match_product_energy_and_bad_energy():
     from ilc.verify import ENERGY_EPS
     from ilc.pipeline import PRODUCT_WEIGHTS

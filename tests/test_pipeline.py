@@ -254,6 +254,30 @@ def test_distortion_veto_needs_clearly_lower_distortion_and_no_more_flips(monkey
     assert pipeline._distortion_veto(None, None, [clear, kept, clearer], kept, cfg) is clearer
 
 
+def test_duplicate_contenders_are_refined_once(sphere_shape):
+    """A contender whose verification map sends all but a sliver of the probed vertices where a
+    higher-ranked one's does is dropped before refinement; a map differing on a part (a limb
+    sent elsewhere) is kept, and ``duplicate_share=None`` keeps everything."""
+    from ilc.pipeline import FAST, PipelineConfig, _distinct_contenders
+
+    shape = sphere_shape
+    n = shape.n_vertices
+    identity = np.arange(n)
+    far = int(np.argmax(np.linalg.norm(shape.vertices - shape.vertices[0], axis=1)))
+    sliver = identity.copy()
+    sliver[:3] = far  # 3 of n vertices moved: under 2 % of any probe
+    part = identity.copy()
+    part[: n // 5] = far  # a fifth of the shape sent to one far point
+    close = [(0, {"p2p": identity}), (1, {"p2p": sliver}), (2, {"p2p": part}), (3, {"p2p": part.copy()})]
+    kept = _distinct_contenders(shape, shape, close, 0, PipelineConfig(**FAST))
+    assert [i for i, _ in kept] == [0, 2]
+    assert len(_distinct_contenders(shape, shape, close, 0, PipelineConfig())) == 4  # off by default
+    # the test needs a clear margin too: moving a fifth of the vertices is not a duplicate even
+    # at a share of 10 %, and is one at 50 %
+    assert [i for i, _ in _distinct_contenders(shape, shape, close, 0, PipelineConfig(duplicate_share=0.1))] == [0, 2]
+    assert [i for i, _ in _distinct_contenders(shape, shape, close, 0, PipelineConfig(duplicate_share=0.5))] == [0]
+
+
 def test_none_discount_does_not_grow_with_the_coverage_term():
     """The "none" hypothesis is discounted by a share of its energy without the coverage part:
     two maps differing only in their uncovered share get the same discount."""

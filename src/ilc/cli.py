@@ -10,6 +10,7 @@ import os
 import sys
 import time
 from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
 from typing import Optional
 
@@ -177,6 +178,10 @@ def match(
     no_repair: bool = typer.Option(
         False, "--no-repair", help="Skip the symmetric-swap hypotheses and the repair round: faster, more limb swaps left."
     ),
+    fast: bool = typer.Option(
+        False, "--fast", help="Sampled refinement iterations and no refinement of duplicate contenders: "
+        "~25 % faster, a little less accurate on hard pairs.",
+    ),
     energy: str = typer.Option(
         "auto", "--energy",
         help="Verification energy: auto (default: the sum, or the product where the shapes differ in parts), "
@@ -186,7 +191,7 @@ def match(
     """Dense point-to-point map from SOURCE to TARGET."""
     with _errors():
         from .io import dumps_json, read_indices, write_indices
-        from .pipeline import ENERGY_KEYS, METHODS, PipelineConfig, correspond
+        from .pipeline import ENERGY_KEYS, FAST, METHODS, PipelineConfig, correspond
 
         if method not in METHODS:
             _fail(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
@@ -211,6 +216,8 @@ def match(
         config = PipelineConfig() if energy == "auto" else PipelineConfig(energy_form=energy, product_gate=None)
         if no_repair:
             config.relocate_swaps, config.repair_rounds = False, 0
+        if fast:
+            config = replace(config, **FAST)
         corr = correspond(source, target, method=method, landmarks=lm, seed=seed, config=config)
         prog.close()
         point_map = target.input_index[corr.point_map]

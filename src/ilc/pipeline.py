@@ -147,6 +147,19 @@ class PipelineConfig:
     but stretch distances more). Full rerun when the repair came (``*.auto_nocurv.jsonl``
     against ``*.auto_norepair.jsonl``): FAUST_r 3.92 -> 2.59, 10 pairs better by > 0.5 and
     none worse; TOSCA_r 4.01 -> 3.65, 10 better and 5 worse; ~2 s more per pair.
+    ``refine_target_samples``: the sampled ZoomOut iterations of the refinement match the
+    ``refine_samples`` source samples to this many farthest-point target samples instead of
+    every target vertex (the final map uses every vertex); None: every vertex.
+    ``duplicate_share``: a contender of the refined recheck whose verification map sends
+    less than this share of 300 sampled source vertices more than ``duplicate_radius`` x
+    sqrt(area) away from where a higher-ranked contender's map sends them counts as the same
+    map (often "none", a landmark set and its relocation converge to one map) and is not
+    refined; None refines every contender. Both are off by default and on in :data:`FAST`
+    (``ilc match --fast``): with 3000 and 0.02 a FAUST_r pair takes ~25 % less time (6.0 ->
+    4.6 s on three pairs) but the full lists got a little worse (``*.auto_fast.jsonl``: FAUST_r
+    1.76 -> 1.77, TOSCA_r 3.49 -> 3.60; no pair better by > 0.5, 3 / 5 worse under ZoomOut /
+    ICP). The refined maps of near-duplicates still differ a little, and where the right map is
+    reached from several hypotheses each refined copy is one more chance for it to score lowest.
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -182,6 +195,9 @@ class PipelineConfig:
     guard_samples: int = 100
     sampled_refine: bool = True
     refine_samples: int = 2000
+    refine_target_samples: int | None = None
+    duplicate_share: float | None = None
+    duplicate_radius: float = 0.05
     curvature_weight: float = 16.0
     recheck_guard: bool = True
     distortion_veto: float | None = 0.65
@@ -194,6 +210,11 @@ class PipelineConfig:
     energy_form: str = "sum"
     product_gate: float | None = 0.0275
     product_weights: dict = field(default_factory=lambda: dict(PRODUCT_WEIGHTS))
+
+
+#: Faster settings (see ``refine_target_samples`` and ``duplicate_share``): ~25 % less time per pair
+#: at a small cost in accuracy on the hard pairs. ``PipelineConfig(**FAST)``.
+FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02}
 
 
 @dataclass
@@ -662,6 +683,25 @@ def _distortion_veto(source, target, done, best, cfg: PipelineConfig):
     return min(better, key=lambda x: x[0])[1] if better else best
 
 
+def _distinct_contenders(source: Shape, target: Shape, close, seed: int, cfg: PipelineConfig):
+    """``close`` (rank, hypothesis) without those whose verification map duplicates a
+    higher-ranked one's (see ``duplicate_share``): refining the same map twice costs a
+    ZoomOut and can only return the same map."""
+    if cfg.duplicate_share is None or len(close) < 2 or any(r.get("p2p") is None for _, r in close):
+        return close
+    probe = source.memo("duplicate_probe", seed,
+                        lambda: np.random.default_rng(seed).choice(source.n_vertices, min(300, source.n_vertices),
+                                                                   replace=False))
+    X = target.vertices / target.sqrt_area
+    kept = []
+    for i, r in close:
+        images = X[np.asarray(r["p2p"])[probe]]
+        if all(np.mean(np.linalg.norm(images - X[np.asarray(q["p2p"])[probe]], axis=1) > cfg.duplicate_radius)
+               >= cfg.duplicate_share for _, q in kept):
+            kept.append((i, r))
+    return kept
+
+
 def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineConfig):
     """Rounds of :func:`_repair_proposals` on the kept map; a proposal replaces it if it scores lower.
 
@@ -711,8 +751,11 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             if cfg.sampled_refine:
                 # iterations on a sample of 2000 source vertices against all target vertices,
                 # the final map on every vertex: same error (measured), ~2x faster
+                rows = (None if cfg.refine_target_samples is None
+                        else _refine_samples(target, cfg.refine_target_samples, seed))
                 return fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_final, step=cfg.zoomout_step,
-                                    samples=_refine_samples(source, cfg.refine_samples, seed))
+                                    samples=_refine_samples(source, cfg.refine_samples, seed),
+                                    source_samples=rows)
             return zoomout(C, st.evecs, ss.evecs, ss.mass, cfg.k_final, step=cfg.zoomout_step)
         if method == "fast_zoomout":
             return fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_final, step=cfg.zoomout_step,
@@ -739,6 +782,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         depth = max(cfg.recheck, cfg.veto_depth if cfg.distortion_veto is not None else 0)
         close = [(i, r) for i, r in enumerate(ranked[:depth])
                  if r["score"] <= (1 + cfg.recheck_margin) * ranked[0]["score"]]
+        close = _distinct_contenders(source, target, close, seed, cfg)
         if len(close) > 1 and method != "hkm":
             # refine the close contenders and verify again: refined maps are cleaner, so the
             # energy separates a right map from a partly mirrored one better
