@@ -50,6 +50,33 @@ def test_rank_order_landmarks_are_worse_than_auto(example, auto, tmp_path_factor
     assert _map_error(col, rank.point_map, d) > _map_error(col, auto.point_map, d)
 
 
+@pytest.mark.parametrize("remesh", ["decimated", "half-fine"])
+def test_map_across_resolutions(example, remesh, tmp_path_factory):
+    """The target at another resolution and connectivity (as in benchmarks/cross_resolution.py):
+    decimated to half the vertices, or half its faces subdivided (two resolutions in one mesh);
+    the map stays about as accurate (measured 1.4-1.8 on such FAUST_r pairs)."""
+    from scipy.spatial import cKDTree
+
+    from ilc.meshops import decimate, subdivide
+    from ilc.shape import Shape
+
+    col, a, b = example
+    vts_b = col.correspondence("tr_reg_001")
+    if remesh == "decimated":
+        v, f = decimate(b.vertices, b.faces, 2500)
+        vts = cKDTree(v).query(b.vertices[vts_b])[1]  # nearest decimated vertex as ground truth
+    else:
+        x = b.vertices[b.faces].mean(axis=1)[:, 0]
+        v, f = subdivide(b.vertices, b.faces, x > np.median(x))
+        vts = vts_b  # the original vertices come first, in order
+    target = Shape(v, f, name=f"tr_reg_001-{remesh}")
+    assert abs(target.n_vertices - b.n_vertices) > 2000
+    corr = correspond(a, target)
+    assert corr.point_map.shape == (a.n_vertices,) and corr.point_map.max() < target.n_vertices
+    gt = GroundTruthDistances(target, vts, f"example-{remesh}", tmp_path_factory.mktemp("gtx"))
+    assert 100 * map_error(corr.point_map, col.correspondence("tr_reg_000"), gt) < 3.0
+
+
 @pytest.mark.parametrize("method", ["icp", "fmap", "fast_zoomout", "hkm"])
 def test_other_methods_run_and_map_sensibly(example, method, tmp_path_factory):
     col, a, b = example
