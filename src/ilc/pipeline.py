@@ -672,14 +672,13 @@ def _distortion_veto(source, target, done, best, cfg: PipelineConfig):
     turns no more triangles over (a mirror keeps distances as well as the right map but
     reverses orientation).
     """
+    # the flip test first: it is free, a guard distortion costs ~0.06 s a map
+    rivals = [d for d in done if d is not best and d[2]["flipped"] <= best[2]["flipped"]]
+    if not rivals:
+        return best
     d_best = _guard_distortion(source, target, best[1], cfg)
-    better = []
-    for d in done:
-        if d is best:
-            continue
-        g = _guard_distortion(source, target, d[1], cfg)
-        if g <= cfg.distortion_veto * d_best and d[2]["flipped"] <= best[2]["flipped"]:
-            better.append((g, d))
+    better = [(g, d) for d in rivals
+              if (g := _guard_distortion(source, target, d[1], cfg)) <= cfg.distortion_veto * d_best]
     return min(better, key=lambda x: x[0])[1] if better else best
 
 
