@@ -195,6 +195,14 @@ def report(paths):
             if common:
                 worse = np.mean([other[p] - none[p] > 0.5 for p in common])
                 print(f"landmarks ({mode}) make ilc-{refine} worse by > 0.5: {100 * worse:.1f} % of pairs")
+                if mode == "auto":
+                    # where the map without landmarks is itself wrong, "worse" compares two wrong maps
+                    good = [p for p in common if none[p] <= 5.0]
+                    n_worse = sum(other[p] - none[p] > 0.5 for p in good)
+                    print(f"  of them where ilc-{refine}-none is <= 5: {n_worse} of {len(good)} pairs "
+                          f"({100 * n_worse / max(len(good), 1):.1f} %); where it is > 5: "
+                          f"{sum(other[p] - none[p] > 0.5 for p in common if none[p] > 5.0)} of "
+                          f"{len(common) - len(good)}")
     auto = [r["methods"]["ilc-zoomout-auto"] for r in recs if "ilc-zoomout-auto" in r["methods"]]
     if auto:
         n = sum(x.get("pairs", 0) for x in auto)
