@@ -70,3 +70,29 @@ def test_exp_zero_vector_and_bad_input(sphere):
         log_map(sphere, -1)
     with pytest.raises(InvalidArgumentError):
         geodesic_distance(sphere, [])
+
+
+def test_native_stderr_is_silenced_only_inside(capfd):
+    import os
+
+    from ilc.geodesics import _native_stderr_silenced
+
+    with _native_stderr_silenced():
+        os.write(2, b"from C++\n")
+    os.write(2, b"after\n")
+    assert capfd.readouterr().err == "after\n"
+
+
+def test_log_map_falls_back_quietly_where_the_solver_fails(tosca, capfd):
+    """TOSCA_r victoria7: the intrinsic-Delaunay connection Laplacian fails to factorise; the
+    same solver on vertices moved by 1e-6 of an edge works, its log-map lengths agree with the
+    heat-method distance as on other shapes (the plain Laplacian's drifted: median 0.1-0.35 far
+    from the base point), and the C++ message is not printed (it broke --quiet runs)."""
+    shape = tosca.shape("victoria7")
+    for v in (0, 1000, 2500):
+        lg = log_map(shape, v)
+        d = np.linalg.norm(lg, axis=1) / shape.sqrt_area
+        g = geodesic_distance(shape, v) / shape.sqrt_area
+        assert np.median(np.abs(d - g)) < 0.05
+    assert shape.__dict__.get("_vh_fallback") == "moved"
+    assert "factorization" not in capfd.readouterr().err

@@ -50,6 +50,22 @@ def test_rank_order_landmarks_are_worse_than_auto(example, auto, tmp_path_factor
     assert _map_error(col, rank.point_map, d) > _map_error(col, auto.point_map, d)
 
 
+def test_polish_refines_the_chosen_map_only(example, auto, tmp_path_factory):
+    """The default continues the chosen map's ZoomOut to k_polish eigenfunctions: the same
+    hypothesis as without the polish, a larger functional map, and a map at least as good
+    (measured on this pair: 1.38 -> 1.31)."""
+    from ilc.pipeline import PipelineConfig
+
+    col, a, b = example
+    plain = correspond(a, b, config=PipelineConfig(k_polish=None))
+    assert auto.fmap.shape == (150, 150) and plain.fmap.shape == (100, 100)
+    assert auto.hypothesis == plain.hypothesis and auto.repairs == plain.repairs
+    assert "polish" in auto.timings and "polish" not in plain.timings
+    d = tmp_path_factory.mktemp("gtp")
+    assert _map_error(col, auto.point_map, d) <= _map_error(col, plain.point_map, d) + 0.02
+    assert not np.array_equal(auto.point_map, plain.point_map)
+
+
 @pytest.mark.parametrize("remesh", ["decimated", "half-fine"])
 def test_map_across_resolutions(example, remesh, tmp_path_factory):
     """The target at another resolution and connectivity (as in benchmarks/cross_resolution.py):

@@ -8,6 +8,9 @@ shape and cached on it.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,6 +54,28 @@ def geodesic_distances(shape: Shape, sources) -> np.ndarray:
     return np.stack([geodesic_distance(shape, int(s)) for s in np.asarray(sources).ravel()])
 
 
+@contextlib.contextmanager
+def _native_stderr_silenced():
+    """Send file descriptor 2 to /dev/null for the duration (messages printed by C++ code,
+    which writes to the descriptor whatever ``sys.stderr`` is)."""
+    fd = 2
+    try:
+        sys.stderr.flush()
+        saved = os.dup(fd)
+    except (AttributeError, OSError, ValueError):  # no descriptor 2: nothing to silence
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), fd)
+            try:
+                yield
+            finally:
+                os.dup2(saved, fd)
+    finally:
+        os.close(saved)
+
+
 def log_map(shape: Shape, vertex: int) -> np.ndarray:
     """Logarithmic map at a vertex, for every vertex of the shape.
 
@@ -75,21 +100,46 @@ def log_map(shape: Shape, vertex: int) -> np.ndarray:
     surface, so the latter is used.
     """
     v = shape.check_vertex(vertex)
-    try:
-        return np.asarray(shape.vector_heat_solver.compute_log_map(v, "VectorHeat"))
-    except ValueError as exc:
-        # The intrinsic-Delaunay connection Laplacian fails to factorise on a few meshes
-        # (TOSCA_r victoria7); the plain one works there. Rebuild once and retry.
-        if "factorization" not in str(exc) or shape.__dict__.get("_vh_plain"):
-            raise
-        import potpourri3d as pp3d
+    while True:
+        # the first call factorises the solver; where that fails, the C++ side prints a line
+        # to stderr before raising, which would break --quiet and --json runs
+        first = not shape.__dict__.get("_vh_factorised")
+        try:
+            with _native_stderr_silenced() if first else contextlib.nullcontext():
+                out = np.asarray(shape.vector_heat_solver.compute_log_map(v, "VectorHeat"))
+            shape.__dict__["_vh_factorised"] = True
+            return out
+        except ValueError as exc:
+            if "factorization" not in str(exc) or not _next_vector_heat_solver(shape):
+                raise
 
-        shape.__dict__["vector_heat_solver"] = pp3d.MeshVectorHeatSolver(
-            shape.vertices, shape.faces, use_intrinsic_delaunay=False
-        )
-        shape.__dict__["_vh_plain"] = True
-        shape.__dict__.pop("tangent_frames", None)
-        return np.asarray(shape.vector_heat_solver.compute_log_map(v, "VectorHeat"))
+
+def _next_vector_heat_solver(shape: Shape) -> bool:
+    """Replace a vector heat solver whose connection Laplacian failed to factorise; False if none is left.
+
+    The intrinsic-Delaunay connection Laplacian fails to factorise on a few meshes (TOSCA_r
+    victoria7). First fallback: the same solver on the vertices moved at random by 1e-6 of the
+    median edge length, which factorises there and keeps the log maps as accurate as on the
+    other shapes (median |length - heat-method distance| / sqrt(area) 0.005-0.03 from four base
+    vertices). Last: the plain cotan connection Laplacian, which also factorises but whose log
+    maps drift far from the base point there (0.04-0.35).
+    """
+    import potpourri3d as pp3d
+
+    step = shape.__dict__.get("_vh_fallback")
+    if step is None:
+        edges = shape.vertices[shape.faces[:, [1, 2, 0]]] - shape.vertices[shape.faces]
+        scale = 1e-6 * float(np.median(np.linalg.norm(edges, axis=2)))
+        moved = shape.vertices + scale * np.random.default_rng(0).standard_normal(shape.vertices.shape)
+        solver, step = pp3d.MeshVectorHeatSolver(moved, shape.faces), "moved"
+    elif step == "moved":
+        solver = pp3d.MeshVectorHeatSolver(shape.vertices, shape.faces, use_intrinsic_delaunay=False)
+        step = "plain"
+    else:
+        return False
+    shape.__dict__.update(vector_heat_solver=solver, _vh_fallback=step)
+    shape.__dict__.pop("tangent_frames", None)
+    return True
 
 
 def tangent_to_3d(shape: Shape, vertex: int, vectors: np.ndarray) -> np.ndarray:

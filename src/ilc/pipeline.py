@@ -147,6 +147,14 @@ class PipelineConfig:
     but stretch distances more). Full rerun when the repair came (``*.auto_nocurv.jsonl``
     against ``*.auto_norepair.jsonl``): FAUST_r 3.92 -> 2.59, 10 pairs better by > 0.5 and
     none worse; TOSCA_r 4.01 -> 3.65, 10 better and 5 worse; ~2 s more per pair.
+    ``k_polish``: after the choice (recheck, repair, veto: all on maps of ``k_final``), the
+    kept map's ZoomOut goes on to this many eigenfunctions (the methods "zoomout" and
+    "fast_zoomout"); it only refines the chosen map, so it cannot change which map is chosen.
+    Measured (scratch, 20 FAUST_r / 21 TOSCA_r pairs spread over the lists, the default's map
+    continued): mean error x100 1.70 -> 1.59 / 1.57 / 1.56 on FAUST_r and 3.12 -> 3.03 / 3.00 /
+    2.95 on TOSCA_r at 130 / 150 / 200, 19 of 20 and 19 of 21 pairs better at 150, for ~0.45 s
+    of ZoomOut and ~0.8 s more for the larger eigenbases per pair (1.0 / 1.9 s at 200).
+    None: no polish (the maps of ``k_final``).
     ``refine_target_samples``: the sampled ZoomOut iterations of the refinement match the
     ``refine_samples`` source samples to this many farthest-point target samples instead of
     every target vertex (the final map uses every vertex); None: every vertex.
@@ -168,6 +176,7 @@ class PipelineConfig:
     k_init: int = 20
     k_verify: int = 50
     k_final: int = 100
+    k_polish: int | None = 150
     zoomout_step: int = 5
     verify_samples: int = 1000
     verify_fps: bool = False
@@ -212,9 +221,9 @@ class PipelineConfig:
     product_weights: dict = field(default_factory=lambda: dict(PRODUCT_WEIGHTS))
 
 
-#: Faster settings (see ``refine_target_samples`` and ``duplicate_share``): ~25 % less time per pair
-#: at a small cost in accuracy on the hard pairs. ``PipelineConfig(**FAST)``.
-FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02}
+#: Faster settings (see ``refine_target_samples``, ``duplicate_share`` and ``k_polish``): about
+#: half the time of the default per pair, a little less accurate. ``PipelineConfig(**FAST)``.
+FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None}
 
 
 @dataclass
@@ -299,6 +308,8 @@ class _Spectrum:
 def _spectrum(shape: Shape, cfg: PipelineConfig) -> _Spectrum:
     from .spectral.descriptors import normalize_descriptors, relative_times, smoothed_curvature, wks
 
+    if cfg.k_polish is not None and cfg.k_polish > cfg.k_final:
+        shape.eigenbasis(min(cfg.k_polish, shape.n_vertices - 1))  # one solve; the polish slices it later
     evals, evecs = shape.eigenbasis(cfg.k_final)
     _, M = shape.laplacian
     mass = np.asarray(M.diagonal()).ravel()
@@ -730,6 +741,22 @@ def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineC
     return C, p2p, energy, accepted
 
 
+def _polish(source: Shape, target: Shape, C, method: str, seed: int, cfg: PipelineConfig):
+    """The chosen map's ZoomOut continued from ``C`` (k_final) to ``k_polish`` eigenfunctions
+    (sampled like the refinement; ``zoomout`` at full resolution where ``sampled_refine`` is off)."""
+    from .spectral.refine import fast_zoomout, zoomout
+
+    k = min(cfg.k_polish, source.n_vertices - 1, target.n_vertices - 1)
+    _, et = target.eigenbasis(k)
+    _, es = source.eigenbasis(k)
+    if method == "zoomout" and not cfg.sampled_refine:
+        mass = np.asarray(source.laplacian[1].diagonal()).ravel()
+        return zoomout(C, et, es, mass, k, step=cfg.zoomout_step)
+    rows = None if cfg.refine_target_samples is None else _refine_samples(target, cfg.refine_target_samples, seed)
+    return fast_zoomout(C, et, es, None, k, step=cfg.zoomout_step,
+                        samples=_refine_samples(source, cfg.refine_samples, seed), source_samples=rows)
+
+
 def refine_map(source: Shape, target: Shape, selection: Selection, method: str = "zoomout", seed: int = 0,
                config: PipelineConfig | None = None, timer=None) -> Correspondence:
     """Step 5-6: refine the selected map with ``method`` and report landmark pairs."""
@@ -829,6 +856,10 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 C, p2p, energy, r, _ = pick
                 chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
                 repairs = []
+    if cfg.k_polish is not None and cfg.k_polish > C.shape[0] and method in ("zoomout", "fast_zoomout"):
+        with timer("polish"):
+            C, p2p = _polish(source, target, C, method, seed, cfg)
+            chosen = {**chosen, "energy": _energy(source, target, p2p, probe, selection.descriptors, cfg)}
     point_map = np.asarray(p2p, dtype=np.int64)
     with timer("landmark_pairs"):
         if selection.source_landmarks is not None:
