@@ -179,8 +179,8 @@ def match(
         False, "--no-repair", help="Skip the symmetric-swap hypotheses and the repair round: faster, more limb swaps left."
     ),
     fast: bool = typer.Option(
-        False, "--fast", help="Sampled refinement iterations and no refinement of duplicate contenders: "
-        "~25 % faster, a little less accurate on hard pairs.",
+        False, "--fast", help="No polish, sampled refinement iterations, duplicate contenders refined once: "
+        "~40 % less time, less accurate.",
     ),
     energy: str = typer.Option(
         "auto", "--energy",

@@ -163,8 +163,9 @@ class PipelineConfig:
     sqrt(area) away from where a higher-ranked contender's map sends them counts as the same
     map (often "none", a landmark set and its relocation converge to one map) and is not
     refined; None refines every contender. Both are off by default and on in :data:`FAST`
-    (``ilc match --fast``): with 3000 and 0.02 a FAUST_r pair takes ~25 % less time (6.0 ->
-    4.6 s on three pairs) but the full lists got a little worse (``*.auto_fast.jsonl``: FAUST_r
+    (``ilc match --fast``, which also turns ``k_polish`` off): with 3000 and 0.02 (before the
+    polish) a FAUST_r pair took ~25 % less time (6.0 -> 4.6 s on three pairs) but the full lists
+    got a little worse (``*.auto_fast.jsonl``: FAUST_r
     1.76 -> 1.77, TOSCA_r 3.49 -> 3.60; no pair better by > 0.5, 3 / 5 worse under ZoomOut /
     ICP). The refined maps of near-duplicates still differ a little, and where the right map is
     reached from several hypotheses each refined copy is one more chance for it to score lowest.
@@ -221,8 +222,8 @@ class PipelineConfig:
     product_weights: dict = field(default_factory=lambda: dict(PRODUCT_WEIGHTS))
 
 
-#: Faster settings (see ``refine_target_samples``, ``duplicate_share`` and ``k_polish``): about
-#: half the time of the default per pair, a little less accurate. ``PipelineConfig(**FAST)``.
+#: Faster settings (see ``refine_target_samples``, ``duplicate_share`` and ``k_polish``): ~40 %
+#: less time per pair than the default, less accurate. ``PipelineConfig(**FAST)``.
 FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None}
 
 
