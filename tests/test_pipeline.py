@@ -30,7 +30,7 @@ def test_auto_map_is_accurate_and_complete(example, auto, tmp_path_factory):
     assert auto.point_map.shape == (a.n_vertices,)
     assert auto.point_map.min() >= 0 and auto.point_map.max() < b.n_vertices
     err = _map_error(col, auto.point_map, tmp_path_factory.mktemp("gt"))
-    assert err < 3.0  # x100 sqrt(area); measured ~1.8 on this pair
+    assert err < 3.0  # x100 sqrt(area); measured 1.31 on this pair (1.38 without the polish)
     assert set(auto.timings) >= {"spectra", "landmarks", "init", "verification", "refine"}
     assert auto.hypothesis in {h["name"] for h in auto.hypotheses}
     assert 0 <= auto.energy["flipped"] < 0.3
