@@ -30,7 +30,9 @@ The steps, each timed in ``Correspondence.timings``:
    partner, or the body turned round, is fixed this way). Last the distortion veto: a
    refined contender of step 4 (the first ``veto_depth``) that keeps geodesic distances
    clearly better than the kept map, and turns no more triangles over, replaces it
-   (limbs exchanged that the WKS and curvature terms cannot see).
+   (limbs exchanged that the WKS and curvature terms cannot see). For the ZoomOut
+   methods the kept map's ZoomOut then goes on to ``k_polish`` eigenfunctions (after
+   every choice, so it refines the map without changing which one is kept).
 6. Landmark pairs reported: each source landmark and its image under the final
    map, with a confidence (agreement with a detected target landmark).
 
@@ -742,27 +744,36 @@ def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineC
     return C, p2p, energy, accepted
 
 
-def _polish(source: Shape, target: Shape, C, method: str, seed: int, cfg: PipelineConfig):
-    """The chosen map's ZoomOut continued from ``C`` (k_final) to ``k_polish`` eigenfunctions
-    (sampled like the refinement; ``zoomout`` at full resolution where ``sampled_refine`` is off)."""
+def _zoomout_to(source: Shape, target: Shape, C, target_evecs, source_evecs, source_mass, k: int,
+                seed: int, cfg: PipelineConfig, sampled: bool):
+    """The refinement's ZoomOut from ``C`` to ``k`` eigenfunctions: sampled iterations (2000
+    source samples, against ``refine_target_samples`` target samples or every target vertex),
+    the final map on every vertex: same error as the full ZoomOut (measured), ~2x faster;
+    the full ZoomOut where not ``sampled``."""
     from .spectral.refine import fast_zoomout, zoomout
 
+    if not sampled:
+        return zoomout(C, target_evecs, source_evecs, source_mass, k, step=cfg.zoomout_step)
+    rows = None if cfg.refine_target_samples is None else _refine_samples(target, cfg.refine_target_samples, seed)
+    return fast_zoomout(C, target_evecs, source_evecs, None, k, step=cfg.zoomout_step,
+                        samples=_refine_samples(source, cfg.refine_samples, seed), source_samples=rows)
+
+
+def _polish(source: Shape, target: Shape, C, method: str, source_mass, seed: int, cfg: PipelineConfig):
+    """The chosen map's ZoomOut continued from ``C`` (k_final) to ``k_polish`` eigenfunctions
+    (sampled like the refinement; fully only for "zoomout" with ``sampled_refine`` off)."""
     k = min(cfg.k_polish, source.n_vertices - 1, target.n_vertices - 1)
     _, et = target.eigenbasis(k)
     _, es = source.eigenbasis(k)
-    if method == "zoomout" and not cfg.sampled_refine:
-        mass = np.asarray(source.laplacian[1].diagonal()).ravel()
-        return zoomout(C, et, es, mass, k, step=cfg.zoomout_step)
-    rows = None if cfg.refine_target_samples is None else _refine_samples(target, cfg.refine_target_samples, seed)
-    return fast_zoomout(C, et, es, None, k, step=cfg.zoomout_step,
-                        samples=_refine_samples(source, cfg.refine_samples, seed), source_samples=rows)
+    return _zoomout_to(source, target, C, et, es, source_mass, k, seed, cfg,
+                       sampled=cfg.sampled_refine or method == "fast_zoomout")
 
 
 def refine_map(source: Shape, target: Shape, selection: Selection, method: str = "zoomout", seed: int = 0,
                config: PipelineConfig | None = None, timer=None) -> Correspondence:
-    """Step 5-6: refine the selected map with ``method`` and report landmark pairs."""
+    """Step 5-6: refine the selected map with ``method`` (repair, veto, polish) and report landmark pairs."""
     from .spectral.convert import pointmap_from_fmap
-    from .spectral.refine import fast_zoomout, hkm_pointmap, icp_refine, zoomout
+    from .spectral.refine import fast_zoomout, hkm_pointmap, icp_refine
 
     cfg = config or PipelineConfig()
     if selection.energy_form != cfg.energy_form:  # the product gate switched this pair
@@ -775,15 +786,8 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
 
     def run(C, pairs):
         if method == "zoomout":
-            if cfg.sampled_refine:
-                # iterations on a sample of 2000 source vertices against all target vertices,
-                # the final map on every vertex: same error (measured), ~2x faster
-                rows = (None if cfg.refine_target_samples is None
-                        else _refine_samples(target, cfg.refine_target_samples, seed))
-                return fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_final, step=cfg.zoomout_step,
-                                    samples=_refine_samples(source, cfg.refine_samples, seed),
-                                    source_samples=rows)
-            return zoomout(C, st.evecs, ss.evecs, ss.mass, cfg.k_final, step=cfg.zoomout_step)
+            return _zoomout_to(source, target, C, st.evecs, ss.evecs, ss.mass, cfg.k_final, seed, cfg,
+                               sampled=cfg.sampled_refine)
         if method == "fast_zoomout":
             return fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_final, step=cfg.zoomout_step,
                                 n_samples=cfg.verify_samples, seed=seed)
@@ -859,7 +863,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 repairs = []
     if cfg.k_polish is not None and cfg.k_polish > C.shape[0] and method in ("zoomout", "fast_zoomout"):
         with timer("polish"):
-            C, p2p = _polish(source, target, C, method, seed, cfg)
+            C, p2p = _polish(source, target, C, method, ss.mass, seed, cfg)
             chosen = {**chosen, "energy": _energy(source, target, p2p, probe, selection.descriptors, cfg)}
     point_map = np.asarray(p2p, dtype=np.int64)
     with timer("landmark_pairs"):
