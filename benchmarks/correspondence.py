@@ -119,6 +119,9 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
                 kept = ex["hypothesis_names"].index(corr.hypothesis)
                 ex.update(final_hypothesis=corr.hypothesis, final_picked_best=bool(errs[kept] <= min(errs) + 0.5))
                 ex["repairs"] = list(corr.repairs)
+                ex["final_energy"] = {k: float(v) for k, v in corr.energy.items()}
+                ex["final_score"] = corr.score
+                ex["alternatives"] = corr.alternatives
             if mode == "auto" and refine == "zoomout" and len(corr.landmark_pairs):
                 ok05 = landmark_pair_correct(sa, sb, corr.landmark_pairs, vts_a, vts_b, 0.05)
                 ok10 = landmark_pair_correct(sa, sb, corr.landmark_pairs, vts_a, vts_b, 0.1)
@@ -154,6 +157,27 @@ def _overrides(items) -> dict:
         key, _, value = item.partition("=")
         out[key] = json.loads(value)
     return out
+
+
+def close_calls(auto, margin: float = 0.05, share: float = 0.2):
+    """How well ``Correspondence.alternatives`` warns of a wrong map: maps with a rival that scores
+    within ``margin`` (relative) and sends more than ``share`` of the vertices elsewhere."""
+    rows = [x for x in auto if "alternatives" in x]
+    if not rows:
+        return
+
+    def relative(x, a):
+        s = x["final_score"]
+        return a["score"] / s - 1 if x["energy_form"] == "product" else (a["score"] - s) / max(abs(s), 1e-12)
+
+    flag = np.array([any(relative(x, a) < margin and a["disagreement"] > share for a in x["alternatives"])
+                     for x in rows])
+    err = np.array([x["error"] for x in rows])
+    bad = err > 5
+    print(f"close calls (a rival within {100 * margin:.0f} % of the score sending > {100 * share:.0f} % of the "
+          f"vertices elsewhere): {flag.sum()} of {len(rows)} maps, {(flag & bad).sum()} of the {bad.sum()} with "
+          f"error > 5; mean error {err[flag].mean() if flag.any() else float('nan'):.2f} flagged, "
+          f"{err[~flag].mean() if (~flag).any() else float('nan'):.2f} not")
 
 
 def report(paths):
@@ -220,6 +244,7 @@ def report(paths):
         final = [x["final_picked_best"] for x in auto if "final_picked_best" in x]
         if final:
             print(f"hypothesis kept after the refined recheck within 0.5 of the best: {100 * np.mean(final):.1f} % of pairs")
+        close_calls(auto)
     rank = [r["methods"]["ilc-zoomout-rank"] for r in recs if "ilc-zoomout-rank" in r["methods"]]
     n = sum(x.get("rank_pairs", 0) for x in rank)
     if n:

@@ -116,6 +116,9 @@ def test_match_json_map_file_and_pictures(tmp_path):
         assert key in res
     assert any(h["name"].startswith("relocated, swap") for h in res["hypotheses"])
     assert "repair" in res["timings"]
+    # the rival maps the choice was made among (on this pair every one scores worse)
+    assert res["alternatives"] and all(a["score"] > res["score"] and 0 <= a["disagreement"] <= 1
+                                       for a in res["alternatives"])
     # every energy term is reported (curvature and coverage included), and the default energy
     # is their weighted sum (this pair of similar shapes is not switched to the product)
     e = res["energy"]

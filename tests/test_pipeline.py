@@ -259,12 +259,15 @@ def test_product_gate_verifies_dissimilar_shapes_with_the_product(tosca, pair, t
     ("tosca", ("michael14", "michael2"), {"distortion_veto": None}),
     ("tosca", ("michael10", "michael9"), {"distortion_veto": None}),
     ("faust", ("tr_reg_023", "tr_reg_048"), {"veto_depth": 3}),
+    ("tosca", ("michael6", "michael7"), {"veto_flip_tier": None}),
 ])
 def test_distortion_veto_replaces_a_map_with_a_limb_mirrored(request, collection, pair, off, tmp_path_factory):
     """Pairs where the energy kept a refined map with a limb pair exchanged (15.7 / 15.4 / 23.0,
     benchmarks/results/*.auto_noveto.jsonl): a contender of the recheck keeps distances clearly
     better, and the veto picks it (< 5); on tr_reg_023 -> 048 that contender is the 4th or 5th
-    verified hypothesis, seen only by the veto (``veto_depth``)."""
+    verified hypothesis, seen only by the veto (``veto_depth``); on michael6 -> michael7 (15.1,
+    TOSCA_r.auto_notier.jsonl) the right map has 0.72 of the distortion and half the turned
+    triangles (``veto_flip_tier``)."""
     from ilc.pipeline import PipelineConfig
 
     col = request.getfixturevalue(collection)
@@ -275,26 +278,80 @@ def test_distortion_veto_replaces_a_map_with_a_limb_mirrored(request, collection
     assert error(correspond(a, b, config=PipelineConfig(**off))) > 10.0
 
 
-def test_distortion_veto_needs_clearly_lower_distortion_and_no_more_flips(monkeypatch):
-    """The veto's rule on its own (distortions stubbed): a rival replaces the kept map only with
-    distortion <= distortion_veto x the kept one's and no larger share of turned triangles (a
-    mirror keeps distances but turns them over); among several, the lowest distortion wins."""
+def test_no_landmarks_map_is_always_rechecked(tosca, tmp_path_factory):
+    """dog0 -> dog5: the "none" hypothesis ranks 6th on its cheap map (outside the recheck),
+    but its refined map scores lowest and keeps distances best; before it was always refined
+    the landmarks made the map worse (3.2 against 1.1 without landmarks,
+    benchmarks/results/TOSCA_r.auto_nochallenger.jsonl)."""
+    from ilc.pipeline import PipelineConfig
+
+    a, b = tosca.shape("dog0"), tosca.shape("dog5")
+    gt = GroundTruthDistances(b, tosca.correspondence("dog5"), "test-dog5", tmp_path_factory.mktemp("gt12"))
+    error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence("dog0"), gt)  # noqa: E731
+    corr = correspond(a, b)
+    assert corr.hypothesis == "none" and error(corr) < 2.0
+    assert error(correspond(a, b, config=PipelineConfig(recheck_none=False))) > 2.5
+
+
+def test_alternatives_show_the_rival_maps(auto):
+    """The refined rivals of the kept map come with their scores and how much they disagree
+    with it: on the shipped pair the landmark sets converge to the kept map (no landmarks),
+    and the one with two images exchanged sends a part of the body elsewhere and scores worse."""
+    alts = auto.alternatives
+    assert len(alts) >= 2
+    scores = [a["score"] for a in alts]
+    assert scores == sorted(scores) and scores[0] >= auto.score
+    assert all(0.0 <= a["disagreement"] <= 1.0 and set(a["energy"]) >= {"energy", "distortion"} for a in alts)
+    assert min(a["disagreement"] for a in alts) < 0.05
+    other = max(alts, key=lambda a: a["disagreement"])
+    assert other["disagreement"] > 0.1 and other["score"] > 1.1 * auto.score
+
+
+def _stubbed_veto(monkeypatch, distortion: dict):
+    """(entry, veto): refined-contender tuples named by their key in ``distortion`` (their stubbed
+    guard distortion) with a share of turned triangles, and the veto over them."""
     import ilc.pipeline as pipeline
 
-    cfg = pipeline.PipelineConfig(distortion_veto=0.8)
-    distortion = {"kept": 0.05, "mirror": 0.02, "close": 0.042, "clear": 0.039, "clearer": 0.03}
     monkeypatch.setattr(pipeline, "_guard_distortion", lambda s, t, p2p, c: distortion[p2p])
 
     def entry(name, flipped):
         return (None, name, {"flipped": flipped}, {"name": name}, None)
 
+    return entry, lambda rivals, kept, cfg: pipeline._distortion_veto(None, None, rivals, kept, cfg)
+
+
+def test_distortion_veto_needs_clearly_lower_distortion_and_no_more_flips(monkeypatch):
+    """The veto's rule on its own (distortions stubbed): a rival replaces the kept map only with
+    distortion <= distortion_veto x the kept one's and no larger share of turned triangles (a
+    mirror keeps distances but turns them over); among several, the lowest distortion wins."""
+    from ilc.pipeline import PipelineConfig
+
+    cfg = PipelineConfig(distortion_veto=0.8)
+    entry, veto = _stubbed_veto(monkeypatch, {"kept": 0.05, "mirror": 0.02, "close": 0.042, "clear": 0.039,
+                                              "clearer": 0.03})
     kept = entry("kept", 0.10)
-    assert pipeline._distortion_veto(None, None, [kept, entry("mirror", 0.9)], kept, cfg) is kept
-    assert pipeline._distortion_veto(None, None, [kept, entry("close", 0.05)], kept, cfg) is kept
+    assert veto([kept, entry("mirror", 0.9)], kept, cfg) is kept
+    assert veto([kept, entry("close", 0.05)], kept, cfg) is kept
     clear = entry("clear", 0.10)
-    assert pipeline._distortion_veto(None, None, [kept, clear], kept, cfg) is clear
+    assert veto([kept, clear], kept, cfg) is clear
     clearer = entry("clearer", 0.08)
-    assert pipeline._distortion_veto(None, None, [clear, kept, clearer], kept, cfg) is clearer
+    assert veto([clear, kept, clearer], kept, cfg) is clearer
+
+
+def test_distortion_veto_goes_further_where_far_fewer_triangles_turn(monkeypatch):
+    """``veto_flip_tier``: a rival with distortion between distortion_veto and the tier's share of
+    the kept map's replaces it only if it also turns at most the tier's share of its triangles
+    over (michael6 -> michael7: 0.72 of the distortion, half the turned triangles)."""
+    from ilc.pipeline import PipelineConfig
+
+    cfg = PipelineConfig(distortion_veto=0.65, veto_flip_tier=(0.8, 0.6))
+    entry, veto = _stubbed_veto(monkeypatch, {"kept": 0.05, "limb": 0.036, "turned": 0.036, "far": 0.042})
+    kept = entry("kept", 0.12)
+    assert veto([kept, entry("turned", 0.11)], kept, cfg) is kept
+    assert veto([kept, entry("far", 0.06)], kept, cfg) is kept
+    limb = entry("limb", 0.06)
+    assert veto([kept, limb], kept, cfg) is limb
+    assert veto([kept, limb], kept, PipelineConfig(distortion_veto=0.65, veto_flip_tier=None)) is kept
 
 
 def test_duplicate_contenders_are_refined_once(sphere_shape):

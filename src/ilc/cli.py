@@ -245,6 +245,8 @@ def match(
                         "hypotheses": [
                             {k: h[k] for k in ("name", *ENERGY_KEYS)} for h in corr.hypotheses
                         ],
+                        "score": corr.score,
+                        "alternatives": corr.alternatives,
                         "n_source_vertices": source.n_vertices,
                         "n_target_vertices": target.n_vertices,
                         "seconds": sum(timings.values()),

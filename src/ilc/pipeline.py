@@ -118,6 +118,13 @@ class PipelineConfig:
     FAUST_r map by the body turned round, which kept distances better by a quarter (tr_reg_086 ->
     tr_reg_092, 3.3 -> 54.4): distortion alone cannot tell a turned body from a right map, so only
     a large margin counts. ``None`` turns it off.
+    ``veto_flip_tier``: (distortion share, flip share): a contender that also turns at most the
+    second share of the kept map's triangles over may replace it at the first, larger distortion
+    share. Both ground-truth-free signals then agree: the turned-round body that broke the veto
+    at 0.8 keeps orientation as well as the right map, while a map with a limb mirrored turns
+    that limb's triangles over (michael6 -> michael7: the right map at 0.72 of the distortion and
+    half the turned triangles, 15.1 -> 1.3). Screened on every pair of both lists with such a
+    contender (4 TOSCA_r, 11 FAUST_r pairs, ZoomOut and ICP): only that map changed. None: off.
     ``veto_depth``: the veto also sees the verified hypotheses ranked ``recheck + 1`` to this
     (refined too), which the energy does not choose from: letting the energy choose among 5
     brought a turned-round map back (FAUST_r tr_reg_004 -> tr_reg_051, 2.0 -> 53.7), while the
@@ -130,6 +137,11 @@ class PipelineConfig:
     (:func:`ilc.matching.self_symmetry`), which proposes the turned-round
     alternative where the matcher's own list lacks it. ``recheck``: the best few verified hypotheses (within
     ``recheck_margin`` relative energy of the best) are refined and scored again.
+    ``recheck_none``: where "none" is not among them, its map is refined too and replaces the
+    recheck's winner if it scores lower and passes the guard (``swap_guard``) against it: a
+    cheap map without landmarks can rank low while its refined map is the best (TOSCA_r dog0 ->
+    dog5: 6th on its cheap map, 3.2 -> 1.1). Full lists (``*.auto_nochallenger.jsonl`` the
+    run before): only that pair changed by > 0.5.
     ``none_prior``: the "none" hypothesis is ranked by its energy less none_prior x its
     energy without the coverage part (the product: x (1 - none_prior)): landmarks must beat
     it by that margin.
@@ -200,6 +212,7 @@ class PipelineConfig:
     relocate_landmarks: bool = True
     recheck: int = 3
     recheck_margin: float = 1.0
+    recheck_none: bool = True
     repair_rounds: int = 1
     repair_relocate: bool = False
     relocate_swaps: bool = True
@@ -214,6 +227,7 @@ class PipelineConfig:
     recheck_guard: bool = True
     distortion_veto: float | None = 0.65
     veto_depth: int = 5
+    veto_flip_tier: tuple | None = (0.8, 0.6)
     curvature_in_verification: bool = True
     curvature_times: tuple = (0.0005, 0.002, 0.008, 0.03)
     coverage_weight: float = 1.0
@@ -262,6 +276,17 @@ class Correspondence:
     energy_form : str
         The energy that chose the map: "sum" or "product" (configured, or switched to by
         ``product_gate``).
+    alternatives : list of dict
+        The other refined maps the choice was made among (recheck, veto and "none"
+        contenders), best first: ``name``, ``energy`` (their terms, as ``energy``), ``score``
+        (the ranking energy, against ``score`` of the chosen map) and ``disagreement``: the
+        share of sampled source vertices that map more than 0.05 sqrt(target area) away
+        (Euclidean) from where the chosen map sends them, both maps at ``k_final``. A rival
+        that scores almost as well and disagrees on a large part of the shape means the
+        choice was a close call.
+    score : float
+        Ranking energy of the chosen map at ``k_final`` (before the polish; the "none"
+        discount included), comparable with the alternatives' ``score``.
     """
 
     point_map: np.ndarray
@@ -276,6 +301,8 @@ class Correspondence:
     timings: dict = field(default_factory=dict)
     repairs: list = field(default_factory=list)
     energy_form: str = "sum"
+    alternatives: list = field(default_factory=list)
+    score: float = float("nan")
 
     @property
     def seconds(self) -> float:
@@ -691,9 +718,21 @@ def _distortion_veto(source, target, done, best, cfg: PipelineConfig):
     if not rivals:
         return best
     d_best = _guard_distortion(source, target, best[1], cfg)
-    better = [(g, d) for d in rivals
-              if (g := _guard_distortion(source, target, d[1], cfg)) <= cfg.distortion_veto * d_best]
+
+    def limit(d):
+        if cfg.veto_flip_tier is not None and d[2]["flipped"] <= cfg.veto_flip_tier[1] * best[2]["flipped"]:
+            return max(cfg.distortion_veto, cfg.veto_flip_tier[0]) * d_best
+        return cfg.distortion_veto * d_best
+
+    better = [(g, d) for d in rivals if (g := _guard_distortion(source, target, d[1], cfg)) <= limit(d)]
     return min(better, key=lambda x: x[0])[1] if better else best
+
+
+def _vertex_probe(source: Shape, seed: int) -> np.ndarray:
+    """300 random source vertices (fixed per seed, kept on the shape) to compare two maps on."""
+    return source.memo("duplicate_probe", seed,
+                       lambda: np.random.default_rng(seed).choice(source.n_vertices, min(300, source.n_vertices),
+                                                                  replace=False))
 
 
 def _distinct_contenders(source: Shape, target: Shape, close, seed: int, cfg: PipelineConfig):
@@ -702,9 +741,7 @@ def _distinct_contenders(source: Shape, target: Shape, close, seed: int, cfg: Pi
     ZoomOut and can only return the same map."""
     if cfg.duplicate_share is None or len(close) < 2 or any(r.get("p2p") is None for _, r in close):
         return close
-    probe = source.memo("duplicate_probe", seed,
-                        lambda: np.random.default_rng(seed).choice(source.n_vertices, min(300, source.n_vertices),
-                                                                   replace=False))
+    probe = _vertex_probe(source, seed)
     X = target.vertices / target.sqrt_area
     kept = []
     for i, r in close:
@@ -713,6 +750,21 @@ def _distinct_contenders(source: Shape, target: Shape, close, seed: int, cfg: Pi
                >= cfg.duplicate_share for _, q in kept):
             kept.append((i, r))
     return kept
+
+
+def _alternatives(source: Shape, target: Shape, p2p, rivals, seed: int, radius: float = 0.05) -> list[dict]:
+    """The refined rivals of the kept map ``p2p`` as :attr:`Correspondence.alternatives`."""
+    if not rivals:
+        return []
+    probe = _vertex_probe(source, seed)
+    X = target.vertices / target.sqrt_area
+    kept = X[np.asarray(p2p)[probe]]
+    out = []
+    for _, p2p_r, e, r, score in sorted(rivals, key=lambda d: d[4]):
+        far = np.linalg.norm(X[np.asarray(p2p_r)[probe]] - kept, axis=1) > radius
+        out.append({"name": r["name"], "energy": {k: float(v) for k, v in e.items()},
+                    "score": float(score), "disagreement": float(far.mean())})
+    return out
 
 
 def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineConfig):
@@ -814,7 +866,10 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         close = [(i, r) for i, r in enumerate(ranked[:depth])
                  if r["score"] <= (1 + cfg.recheck_margin) * ranked[0]["score"]]
         close = _distinct_contenders(source, target, close, seed, cfg)
-        if len(close) > 1 and method != "hkm":
+        challengers = []
+        if cfg.recheck_none and not any(r["name"] == "none" for _, r in close):
+            challengers = [r for r in ranked if r["name"] == "none"]
+        if len(close) + len(challengers) > 1 and method != "hkm":
             # refine the close contenders and verify again: refined maps are cleaner, so the
             # energy separates a right map from a partly mirrored one better
             done, deep = [], []
@@ -834,6 +889,14 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 # (a map with one limb pair exchanged can score lower on the descriptor terms)
                 if not _passes_guard(source, target, best[1], done[0][1], cfg):
                     best = done[0]
+            for r in challengers:
+                # "no landmarks" ranked low on its cheap map: its refined map may still be the best
+                C_r, p2p_r = run(r["C"], r["pairs"])
+                e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
+                challenger = (C_r, p2p_r, e, r, _ranking(r["name"], e, cfg))
+                deep.append(challenger)
+                if challenger[4] < best[4] and _passes_guard(source, target, p2p_r, best[1], cfg):
+                    best = challenger
             rivals = [d for d in done + deep if d is not best]
             C, p2p, energy, r, _ = best
             chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
@@ -858,9 +921,13 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             kept = (C, p2p, chosen["energy"], chosen, None)
             pick = _distortion_veto(source, target, rivals, kept, cfg)
             if pick is not kept:
+                score = _ranking(chosen["name"], chosen["energy"], cfg)
+                rivals = [d for d in rivals if d is not pick] + [(C, p2p, chosen["energy"], chosen, score)]
                 C, p2p, energy, r, _ = pick
                 chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
                 repairs = []
+    kept_score = _ranking(chosen["name"], chosen["energy"], cfg)
+    alternatives = _alternatives(source, target, p2p, rivals, seed)
     if cfg.k_polish is not None and cfg.k_polish > C.shape[0] and method in ("zoomout", "fast_zoomout"):
         with timer("polish"):
             C, p2p = _polish(source, target, C, method, ss.mass, seed, cfg)
@@ -885,6 +952,8 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         timings=dict(timer.t),
         repairs=repairs,
         energy_form=cfg.energy_form,
+        alternatives=alternatives,
+        score=kept_score,
     )
 
 
