@@ -177,11 +177,11 @@ class PipelineConfig:
     sqrt(area) away from where a higher-ranked contender's map sends them counts as the same
     map (often "none", a landmark set and its relocation converge to one map) and is not
     refined; None refines every contender. Both are off by default and on in :data:`FAST`
-    (``ilc match --fast``, which also turns ``k_polish`` off): with 3000 and 0.02 (before the
-    polish) a FAUST_r pair took ~25 % less time (6.0 -> 4.6 s on three pairs) but the full lists
-    got a little worse (``*.auto_fast.jsonl``: FAUST_r
-    1.76 -> 1.77, TOSCA_r 3.49 -> 3.60; no pair better by > 0.5, 3 / 5 worse under ZoomOut /
-    ICP). The refined maps of near-duplicates still differ a little, and where the right map is
+    (``ilc match --fast``, which also turns ``k_polish`` off): a FAUST_r pair takes ~40 % less
+    time (``benchmarks/correspondence_speed.py``), and the full lists get worse
+    (``*.auto_fast.jsonl`` against the default: FAUST_r 1.64 -> 1.77, TOSCA_r 3.31 -> 3.55; no
+    pair better by > 0.5, 5 / 8 worse): the missing polish, and the refined maps of
+    near-duplicates still differ a little; where the right map is
     reached from several hypotheses each refined copy is one more chance for it to score lowest.
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
