@@ -735,36 +735,34 @@ def _vertex_probe(source: Shape, seed: int) -> np.ndarray:
                                                                   replace=False))
 
 
+def _disagreement(source: Shape, target: Shape, p2p_a, p2p_b, seed: int, radius: float) -> float:
+    """Share of the :func:`_vertex_probe` vertices that two maps send more than ``radius`` x
+    sqrt(target area) apart (Euclidean)."""
+    probe = _vertex_probe(source, seed)
+    X = target.vertices / target.sqrt_area
+    far = np.linalg.norm(X[np.asarray(p2p_a)[probe]] - X[np.asarray(p2p_b)[probe]], axis=1) > radius
+    return float(far.mean())
+
+
 def _distinct_contenders(source: Shape, target: Shape, close, seed: int, cfg: PipelineConfig):
     """``close`` (rank, hypothesis) without those whose verification map duplicates a
     higher-ranked one's (see ``duplicate_share``): refining the same map twice costs a
     ZoomOut and can only return the same map."""
     if cfg.duplicate_share is None or len(close) < 2 or any(r.get("p2p") is None for _, r in close):
         return close
-    probe = _vertex_probe(source, seed)
-    X = target.vertices / target.sqrt_area
     kept = []
     for i, r in close:
-        images = X[np.asarray(r["p2p"])[probe]]
-        if all(np.mean(np.linalg.norm(images - X[np.asarray(q["p2p"])[probe]], axis=1) > cfg.duplicate_radius)
-               >= cfg.duplicate_share for _, q in kept):
+        if all(_disagreement(source, target, r["p2p"], q["p2p"], seed, cfg.duplicate_radius) >= cfg.duplicate_share
+               for _, q in kept):
             kept.append((i, r))
     return kept
 
 
 def _alternatives(source: Shape, target: Shape, p2p, rivals, seed: int, radius: float = 0.05) -> list[dict]:
     """The refined rivals of the kept map ``p2p`` as :attr:`Correspondence.alternatives`."""
-    if not rivals:
-        return []
-    probe = _vertex_probe(source, seed)
-    X = target.vertices / target.sqrt_area
-    kept = X[np.asarray(p2p)[probe]]
-    out = []
-    for _, p2p_r, e, r, score in sorted(rivals, key=lambda d: d[4]):
-        far = np.linalg.norm(X[np.asarray(p2p_r)[probe]] - kept, axis=1) > radius
-        out.append({"name": r["name"], "energy": {k: float(v) for k, v in e.items()},
-                    "score": float(score), "disagreement": float(far.mean())})
-    return out
+    return [{"name": r["name"], "energy": {k: float(v) for k, v in e.items()}, "score": float(score),
+             "disagreement": _disagreement(source, target, p2p_r, p2p, seed, radius)}
+            for _, p2p_r, e, r, score in sorted(rivals, key=lambda d: d[4])]
 
 
 def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineConfig):
@@ -872,12 +870,14 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         if len(close) + len(challengers) > 1 and method != "hkm":
             # refine the close contenders and verify again: refined maps are cleaner, so the
             # energy separates a right map from a partly mirrored one better
-            done, deep = [], []
-            for i, r in close:
+            def refined(r):
                 C_r, p2p_r = run(r["C"], r["pairs"])
                 e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
-                score = _ranking(r["name"], e, cfg)
-                (done if i < cfg.recheck else deep).append((C_r, p2p_r, e, r, score))
+                return C_r, p2p_r, e, r, _ranking(r["name"], e, cfg)
+
+            done, deep = [], []
+            for i, r in close:
+                (done if i < cfg.recheck else deep).append(refined(r))
             best = min(done, key=lambda d: d[4])
             plain = [d for d in done if not _is_swap(d[3]["name"])]
             if _is_swap(best[3]["name"]) and plain:
@@ -891,11 +891,9 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                     best = done[0]
             for r in challengers:
                 # "no landmarks" ranked low on its cheap map: its refined map may still be the best
-                C_r, p2p_r = run(r["C"], r["pairs"])
-                e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
-                challenger = (C_r, p2p_r, e, r, _ranking(r["name"], e, cfg))
+                challenger = refined(r)
                 deep.append(challenger)
-                if challenger[4] < best[4] and _passes_guard(source, target, p2p_r, best[1], cfg):
+                if challenger[4] < best[4] and _passes_guard(source, target, challenger[1], best[1], cfg):
                     best = challenger
             rivals = [d for d in done + deep if d is not best]
             C, p2p, energy, r, _ = best
