@@ -69,7 +69,7 @@ def run_pyfm(mesh_target, mesh_source, landmarks=None):
 
 def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES, overrides=None, refines=REFINES):
     from ilc.evaluation import GroundTruthDistances, is_flipped, landmark_pair_correct, map_error
-    from ilc.pipeline import PipelineConfig, refine_map, select_hypothesis
+    from ilc.pipeline import REVERSIBLE, PipelineConfig, refine_map, reverse_check, select_hypothesis
 
     sa, sb = col.shape(a), col.shape(b)
     vts_a, vts_b = col.correspondence(a), col.correspondence(b)
@@ -108,16 +108,33 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
             ok10 = landmark_pair_correct(sa, sb, sel.pairs, vts_a, vts_b, 0.1)
             extra["rank_right10"] = int(ok10.sum())
             extra["rank_pairs"] = int(len(ok10))
+        sel_r, t_rsel = None, 0.0
+        if mode == "auto" and cfg.reverse_check:
+            # the reverse direction's selection, shared by the refinements like the forward one
+            t0 = time.perf_counter()
+            sel_r = select_hypothesis(sb, sa, "auto", 0, cfg)
+            t_rsel = time.perf_counter() - t0
         for refine in refines:
             t1 = time.perf_counter()
             corr = refine_map(sa, sb, sel, refine, 0, cfg)
-            dt = t_sel + time.perf_counter() - t1
+            forward = corr
+            if sel_r is not None and refine in REVERSIBLE:
+                corr = reverse_check(sa, sb, sel, corr, refine, 0, cfg, reverse_selection=sel_r)
+            dt = t_sel + t_rsel + time.perf_counter() - t1
             ex = dict(extra)
             if mode == "auto":
                 # the hypothesis finally kept (after the refined recheck): was it the best one?
                 errs = ex["hypothesis_errors"]
-                kept = ex["hypothesis_names"].index(corr.hypothesis)
-                ex.update(final_hypothesis=corr.hypothesis, final_picked_best=bool(errs[kept] <= min(errs) + 0.5))
+                ex["direction"] = corr.direction
+                if corr.reverse is not None:
+                    ex["reverse"] = corr.reverse
+                if corr.direction == "forward":
+                    kept = ex["hypothesis_names"].index(corr.hypothesis)
+                    ex.update(final_hypothesis=corr.hypothesis, final_picked_best=bool(errs[kept] <= min(errs) + 0.5))
+                else:
+                    ex.update(final_hypothesis=corr.hypothesis,
+                              forward_hypothesis=forward.hypothesis,
+                              forward_error=100 * map_error(forward.point_map, vts_a, gt))
                 ex["repairs"] = list(corr.repairs)
                 ex["final_energy"] = {k: float(v) for k, v in corr.energy.items()}
                 ex["final_score"] = corr.score
@@ -245,6 +262,12 @@ def report(paths):
         if final:
             print(f"hypothesis kept after the refined recheck within 0.5 of the best: {100 * np.mean(final):.1f} % of pairs")
         close_calls(auto)
+        rev = [x for x in auto if x.get("direction") == "reverse"]
+        if any("direction" in x for x in auto):
+            gain = np.array([x["forward_error"] - x["error"] for x in rev])
+            print(f"reverse direction kept: {len(rev)} of {len(auto)} maps; better than the forward map by > 0.5 "
+                  f"in {int((gain > 0.5).sum())}, worse by > 0.5 in {int((gain < -0.5).sum())}; forward mean "
+                  f"{np.mean([x.get('forward_error', x['error']) for x in auto]):.2f}")
     rank = [r["methods"]["ilc-zoomout-rank"] for r in recs if "ilc-zoomout-rank" in r["methods"]]
     n = sum(x.get("rank_pairs", 0) for x in rank)
     if n:
@@ -256,6 +279,8 @@ def main():
     ap.add_argument("--collection", default="FAUST_r")
     ap.add_argument("--every", type=int, default=1, help="every k-th pair of the test list")
     ap.add_argument("--limit", type=int, default=None)
+    ap.add_argument("--pairs", default=None, metavar="FILE",
+                    help="only these pairs of the test list (a file of 'A B' lines), e.g. the maps a change can move")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--no-pyfm", action="store_true")
     ap.add_argument("--pyfm-every", type=int, default=1, help="run pyFM on every k-th pair only (it is slow)")
@@ -275,6 +300,9 @@ def main():
 
     col = open_collection(args.collection)
     pairs = col.pairs()[:: args.every][: args.limit]
+    if args.pairs:
+        wanted = {tuple(line.split()) for line in Path(args.pairs).read_text().splitlines() if line.strip()}
+        pairs = [p for p in pairs if p in wanted]
     out = Path(args.out or f"benchmarks/results/{args.collection}.jsonl")
     out.parent.mkdir(parents=True, exist_ok=True)
     done = set()

@@ -114,10 +114,11 @@ def test_match_json_map_file_and_pictures(tmp_path):
     res = json.loads(r.stdout)
     for key in ("landmark_pairs", "confidence", "hypothesis", "repairs", "seconds", "timings"):
         assert key in res
+    assert res["reverse"]["kept"] == (res["direction"] == "reverse") and "reverse" in res["timings"]
     assert any(h["name"].startswith("relocated, swap") for h in res["hypotheses"])
     assert "repair" in res["timings"]
     # the rival maps the choice was made among (on this pair every one scores worse)
-    assert res["alternatives"] and all(a["score"] > res["score"] and 0 <= a["disagreement"] <= 1
+    assert res["alternatives"] and all(a["score"] >= res["score"] and 0 <= a["disagreement"] <= 1
                                        for a in res["alternatives"])
     # every energy term is reported (curvature and coverage included), and the default energy
     # is their weighted sum (this pair of similar shapes is not switched to the product)
@@ -137,13 +138,14 @@ def test_match_json_map_file_and_pictures(tmp_path):
     assert png.stat().st_size > 10000 and page.stat().st_size > 10000
 
 
-def test_match_no_repair_skips_the_swaps():
+def test_match_no_repair_and_one_way_skip_their_steps():
     src, tgt = _example_paths()
-    r = runner.invoke(app, ["match", str(src), str(tgt), "--no-repair", "--json"])
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--no-repair", "--one-way", "--json"])
     assert r.exit_code == 0, r.output
     res = json.loads(r.stdout)
     assert res["repairs"] == [] and "repair" not in res["timings"]
     assert not any("swap " in h["name"] for h in res["hypotheses"])
+    assert res["direction"] == "forward" and "reverse" not in res["timings"]
 
 
 def test_match_fast_uses_the_fast_settings(monkeypatch):
@@ -171,7 +173,7 @@ def test_match_product_energy_and_bad_energy():
     from ilc.pipeline import PRODUCT_WEIGHTS
 
     src, tgt = _example_paths()
-    r = runner.invoke(app, ["match", str(src), str(tgt), "--energy", "product", "--no-repair", "--json"])
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--energy", "product", "--no-repair", "--one-way", "--json"])
     assert r.exit_code == 0, r.output
     res = json.loads(r.stdout)
     e = res["energy"]

@@ -19,6 +19,15 @@ def auto(example):
     return correspond(a, b)
 
 
+@pytest.fixture(scope="module")
+def forward(example):
+    """The default without the reverse check (the forward run alone)."""
+    from ilc.pipeline import PipelineConfig
+
+    _, a, b = example
+    return correspond(a, b, config=PipelineConfig(reverse_check=False))
+
+
 def _map_error(col, point_map, cache_dir):
     b = col.shape("tr_reg_001")
     gt = GroundTruthDistances(b, col.correspondence("tr_reg_001"), "example-tr_reg_001", cache_dir)
@@ -31,8 +40,9 @@ def test_auto_map_is_accurate_and_complete(example, auto, tmp_path_factory):
     assert auto.point_map.min() >= 0 and auto.point_map.max() < b.n_vertices
     err = _map_error(col, auto.point_map, tmp_path_factory.mktemp("gt"))
     assert err < 3.0  # x100 sqrt(area); measured 1.31 on this pair (1.38 without the polish)
-    assert set(auto.timings) >= {"spectra", "landmarks", "init", "verification", "refine"}
-    assert auto.hypothesis in {h["name"] for h in auto.hypotheses}
+    assert set(auto.timings) >= {"spectra", "landmarks", "init", "verification", "refine", "reverse"}
+    if auto.direction == "forward":  # a reverse map names the reverse run's hypothesis
+        assert auto.hypothesis in {h["name"] for h in auto.hypotheses}
     assert 0 <= auto.energy["flipped"] < 0.3
 
 
@@ -50,14 +60,15 @@ def test_rank_order_landmarks_are_worse_than_auto(example, auto, tmp_path_factor
     assert _map_error(col, rank.point_map, d) > _map_error(col, auto.point_map, d)
 
 
-def test_polish_refines_the_chosen_map_only(example, auto, tmp_path_factory):
+def test_polish_refines_the_chosen_map_only(example, forward, tmp_path_factory):
     """The default continues the chosen map's ZoomOut to k_polish eigenfunctions: the same
     hypothesis as without the polish, a larger functional map, and a map at least as good
-    (measured on this pair: 1.38 -> 1.31)."""
+    (measured on this pair: 1.38 -> 1.31). The forward run, without the reverse check."""
     from ilc.pipeline import PipelineConfig
 
     col, a, b = example
-    plain = correspond(a, b, config=PipelineConfig(k_polish=None))
+    auto = forward
+    plain = correspond(a, b, config=PipelineConfig(reverse_check=False, k_polish=None))
     assert auto.fmap.shape == (150, 150) and plain.fmap.shape == (100, 100)
     assert auto.hypothesis == plain.hypothesis and auto.repairs == plain.repairs
     assert "polish" in auto.timings and "polish" not in plain.timings
@@ -129,7 +140,7 @@ def test_verification_rejects_the_turned_round_map(faust, pair, tmp_path_factory
     assert np.isfinite(corr.energy["descriptor"])
     from ilc.pipeline import PipelineConfig
 
-    old = PipelineConfig(descriptor_weight=0.0, curvature_weight=0.0, coverage_weight=0.0, symmetry_swaps=0,
+    old = PipelineConfig(reverse_check=False, descriptor_weight=0.0, curvature_weight=0.0, coverage_weight=0.0, symmetry_swaps=0,
                          recheck=2, recheck_margin=0.25, relocate_swaps=False, repair_rounds=0)
     turned = correspond(a, b, config=old)
     assert 100 * map_error(turned.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes
@@ -174,10 +185,10 @@ def test_repair_fixes_a_limb_sent_to_its_mirror_partner(faust, pair, tmp_path_fa
     gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt5"))
     error = lambda corr: 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt)  # noqa: E731
     assert error(correspond(a, b)) < 5.0
-    corr = correspond(a, b, config=PipelineConfig(curvature_weight=0.0, coverage_weight=0.0))
+    corr = correspond(a, b, config=PipelineConfig(reverse_check=False, curvature_weight=0.0, coverage_weight=0.0))
     assert corr.repairs and all(r.startswith("swap") for r in corr.repairs)
     assert error(corr) < 5.0
-    plain = correspond(a, b, config=PipelineConfig(repair_rounds=0, relocate_swaps=False, curvature_weight=0.0,
+    plain = correspond(a, b, config=PipelineConfig(reverse_check=False, repair_rounds=0, relocate_swaps=False, curvature_weight=0.0,
                                                    coverage_weight=0.0, recheck_guard=False))
     assert not plain.repairs
     assert error(plain) > 20  # the failure it fixes
@@ -195,7 +206,7 @@ def test_curvature_term_rejects_the_turned_round_map(faust, pair, tmp_path_facto
     corr = correspond(a, b)
     assert np.isfinite(corr.energy["curvature"])
     assert 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt) < 5.0
-    without = correspond(a, b, config=PipelineConfig(curvature_weight=0.0, coverage_weight=0.0))
+    without = correspond(a, b, config=PipelineConfig(reverse_check=False, curvature_weight=0.0, coverage_weight=0.0))
     assert np.isnan(without.energy["curvature"])
     assert 100 * map_error(without.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes
 
@@ -211,11 +222,11 @@ def test_product_energy_keeps_the_map_right_in_every_part(tosca, pair, tmp_path_
     a, b = tosca.shape(pair[0]), tosca.shape(pair[1])
     gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt8"))
     error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence(pair[0]), gt)  # noqa: E731
-    corr = correspond(a, b, config=PipelineConfig(energy_form="product"))
+    corr = correspond(a, b, config=PipelineConfig(reverse_check=False, energy_form="product"))
     assert error(corr) < 3.0 and corr.energy_form == "product"
     assert 0 < corr.energy["uncovered"] < 1
     # the failure it fixes: the sum as it was (no coverage term, no product gate)
-    assert error(correspond(a, b, config=PipelineConfig(coverage_weight=0.0, product_gate=None, distortion_veto=None))) > 10
+    assert error(correspond(a, b, config=PipelineConfig(reverse_check=False, coverage_weight=0.0, product_gate=None, distortion_veto=None))) > 10
 
 
 @pytest.mark.parametrize("collection,pair", [("faust", ("tr_reg_007", "tr_reg_008")),
@@ -233,7 +244,7 @@ def test_coverage_term_keeps_the_map_right_in_every_part(request, collection, pa
     error = lambda corr: 100 * map_error(corr.point_map, col.correspondence(pair[0]), gt)  # noqa: E731
     corr = correspond(a, b)
     assert error(corr) < 4.0 and corr.energy_form == "sum"
-    assert error(correspond(a, b, config=PipelineConfig(coverage_weight=0.0, product_gate=None, distortion_veto=None))) > 10
+    assert error(correspond(a, b, config=PipelineConfig(reverse_check=False, coverage_weight=0.0, product_gate=None, distortion_veto=None))) > 10
 
 
 @pytest.mark.parametrize("pair", [("cat2", "cat4"), ("cat1", "cat7")])
@@ -251,7 +262,7 @@ def test_product_gate_verifies_dissimilar_shapes_with_the_product(tosca, pair, t
     first = [h["curvature"] for h in corr.hypotheses if not h["name"].startswith("relocated")]
     assert min(first) > PipelineConfig().product_gate  # the hypotheses before the re-placed ones
     assert error(corr) < 5.0
-    without = correspond(a, b, config=PipelineConfig(product_gate=None))
+    without = correspond(a, b, config=PipelineConfig(reverse_check=False, product_gate=None))
     assert without.energy_form == "sum" and error(without) > 7.0
 
 
@@ -267,7 +278,8 @@ def test_distortion_veto_replaces_a_map_with_a_limb_mirrored(request, collection
     better, and the veto picks it (< 5); on tr_reg_023 -> 048 that contender is the 4th or 5th
     verified hypothesis, seen only by the veto (``veto_depth``); on michael6 -> michael7 (15.1,
     TOSCA_r.auto_notier.jsonl) the right map has 0.72 of the distortion and half the turned
-    triangles (``veto_flip_tier``)."""
+    triangles (``veto_flip_tier``). The default arm also checks ``reverse_guard``: without it the
+    reverse map undid the michael fixes (a limb mirrored again, benchmarks/results/TOSCA_r.auto.jsonl)."""
     from ilc.pipeline import PipelineConfig
 
     col = request.getfixturevalue(collection)
@@ -275,7 +287,7 @@ def test_distortion_veto_replaces_a_map_with_a_limb_mirrored(request, collection
     gt = GroundTruthDistances(b, col.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt11"))
     error = lambda corr: 100 * map_error(corr.point_map, col.correspondence(pair[0]), gt)  # noqa: E731
     assert error(correspond(a, b)) < 5.0
-    assert error(correspond(a, b, config=PipelineConfig(**off))) > 10.0
+    assert error(correspond(a, b, config=PipelineConfig(reverse_check=False, **off))) > 10.0
 
 
 def test_no_landmarks_map_is_always_rechecked(tosca, tmp_path_factory):
@@ -290,13 +302,15 @@ def test_no_landmarks_map_is_always_rechecked(tosca, tmp_path_factory):
     error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence("dog0"), gt)  # noqa: E731
     corr = correspond(a, b)
     assert corr.hypothesis == "none" and error(corr) < 2.0
-    assert error(correspond(a, b, config=PipelineConfig(recheck_none=False))) > 2.5
+    assert error(correspond(a, b, config=PipelineConfig(reverse_check=False, recheck_none=False))) > 2.5
 
 
-def test_alternatives_show_the_rival_maps(auto):
+def test_alternatives_show_the_rival_maps(forward):
     """The refined rivals of the kept map come with their scores and how much they disagree
     with it: on the shipped pair the landmark sets converge to the kept map (no landmarks),
-    and the one with two images exchanged sends a part of the body elsewhere and scores worse."""
+    and the one with two images exchanged sends a part of the body elsewhere and scores worse
+    (the forward run)."""
+    auto = forward
     alts = auto.alternatives
     assert len(alts) >= 2
     scores = [a["score"] for a in alts]
@@ -390,3 +404,63 @@ def test_none_discount_does_not_grow_with_the_coverage_term():
     assert _ranking("landmarks-0", high, cfg) == 0.7
     # on a cheap map the coverage part has its verification weight (half by default)
     assert _ranking("none", high, cfg, cheap=True) == pytest.approx(0.7 - 0.05 * (0.7 - 0.15))
+
+
+def test_reversed_map_inverts_a_map(example, tmp_path_factory):
+    """The ground-truth map tr_reg_001 -> tr_reg_000 (each vertex to the partner of its nearest
+    ground-truth point), turned round through its functional map, is a good tr_reg_000 ->
+    tr_reg_001 map; the input map itself, read the wrong way, is not."""
+    from scipy.spatial import cKDTree
+
+    from ilc.pipeline import reversed_map
+
+    col, a, b = example
+    vts_a, vts_b = col.correspondence("tr_reg_000"), col.correspondence("tr_reg_001")
+    p2p_ba = vts_a[cKDTree(b.vertices[vts_b]).query(b.vertices)[1]]
+    C, p2p_ab = reversed_map(a, b, p2p_ba, 100)
+    assert C.shape == (100, 100) and p2p_ab.shape == (a.n_vertices,) and p2p_ab.max() < b.n_vertices
+    d = tmp_path_factory.mktemp("gtr")
+    assert _map_error(col, p2p_ab, d) < 3.0
+    assert _map_error(col, p2p_ba[: a.n_vertices] % b.n_vertices, d) > 10.0
+
+
+def test_reverse_check_keeps_the_lower_scoring_direction(example, auto, forward, tmp_path_factory):
+    """Both directions are scored, each in its own energy; the reverse map is kept only where it
+    scores lower in both, by the margin in their product, and otherwise the forward map is
+    returned untouched."""
+    from ilc.pipeline import PipelineConfig
+
+    col, a, b = example
+    check = auto.reverse
+    assert "reverse" in auto.timings and set(check) >= {"kept", "hypothesis", "forward_ratio", "reverse_ratio"}
+    ratios, cfg = (check["forward_ratio"], check["reverse_ratio"]), PipelineConfig()
+    wins = max(ratios) < 1 and ratios[0] * ratios[1] < 1 - cfg.reverse_margin
+    guard = check["distortion_ratio"] <= cfg.reverse_guard[0] or ratios[0] * ratios[1] < cfg.reverse_guard[1]
+    assert check["kept"] == (wins and guard) and (wins or np.isnan(check["distortion_ratio"]))
+    assert (auto.direction == "reverse") == check["kept"] and 0 <= check["disagreement"] <= 1
+    assert forward.direction == "forward" and forward.reverse is None and "reverse" not in forward.timings
+    if check["kept"]:
+        assert auto.hypothesis == f"reverse: {check['hypothesis']}"
+        assert all(x["name"].startswith("reverse: ") for x in auto.alternatives)
+    else:
+        assert np.array_equal(auto.point_map, forward.point_map) and auto.hypothesis == forward.hypothesis
+    d = tmp_path_factory.mktemp("gtrev")
+    assert _map_error(col, auto.point_map, d) <= _map_error(col, forward.point_map, d) + 0.1
+
+
+@pytest.mark.parametrize("pair", [("david11", "david6"), ("victoria1", "victoria21")])
+def test_reverse_direction_fixes_a_pair_the_forward_one_gets_wrong(tosca, pair, tmp_path_factory):
+    """Pairs where the forward pipeline keeps a wrong map (15.2 / 50.9: a limb exchanged, the
+    crouching target half mirrored), while the pipeline run target -> source finds the right
+    one, and it scores lower in both directions' energies (2.0 / 4.2; scratch measurement
+    before benchmarks/results/TOSCA_r.auto.jsonl)."""
+    from ilc.pipeline import PipelineConfig
+
+    a, b = tosca.shape(pair[0]), tosca.shape(pair[1])
+    gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt13"))
+    error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence(pair[0]), gt)  # noqa: E731
+    corr = correspond(a, b)
+    assert corr.direction == "reverse" and corr.hypothesis.startswith("reverse: ") and corr.reverse["kept"]
+    assert corr.reverse["forward_ratio"] < 1 and corr.reverse["reverse_ratio"] < 1
+    assert error(corr) < 6.0
+    assert error(correspond(a, b, config=PipelineConfig(reverse_check=False))) > 10.0

@@ -179,8 +179,12 @@ def match(
         False, "--no-repair", help="Skip the symmetric-swap hypotheses and the repair round: faster, more limb swaps left."
     ),
     fast: bool = typer.Option(
-        False, "--fast", help="No polish, sampled refinement iterations, duplicate contenders refined once: "
-        "~40 % less time, less accurate.",
+        False, "--fast", help="No polish, no reverse check, sampled refinement iterations, duplicate contenders "
+        "refined once: about half the time, less accurate.",
+    ),
+    one_way: bool = typer.Option(
+        False, "--one-way", help="Skip the reverse check (the pipeline run target -> source too, its map kept "
+        "where it scores clearly lower): ~40 % less time, less accurate on hard pairs.",
     ),
     energy: str = typer.Option(
         "auto", "--energy",
@@ -218,6 +222,8 @@ def match(
             config.relocate_swaps, config.repair_rounds = False, 0
         if fast:
             config = replace(config, **FAST)
+        if one_way:
+            config.reverse_check = False
         corr = correspond(source, target, method=method, landmarks=lm, seed=seed, config=config)
         prog.close()
         point_map = target.input_index[corr.point_map]
@@ -239,6 +245,8 @@ def match(
                         "pair_confidence": corr.pair_confidence,
                         "confidence": corr.confidence,
                         "hypothesis": corr.hypothesis,
+                        "direction": corr.direction,
+                        "reverse": corr.reverse,
                         "repairs": corr.repairs,
                         "energy": corr.energy,
                         "energy_form": corr.energy_form,

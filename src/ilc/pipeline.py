@@ -35,6 +35,10 @@ The steps, each timed in ``Correspondence.timings``:
    every choice, so it refines the map without changing which one is kept).
 6. Landmark pairs reported: each source landmark and its image under the final
    map, with a confidence (agreement with a detected target landmark).
+7. With ``landmarks="auto"``, the reverse check (:func:`reverse_check`): steps 1-5 run
+   target -> source too, the map is turned round, and it replaces the forward map where
+   it scores clearly lower (the two directions find and match landmarks with the roles
+   exchanged, and fail on different pairs).
 
 Internally the target is pyFM's "shape 1" and the source "shape 2", so the
 pull-back point map ``p2p_21`` of :mod:`ilc.spectral` is the source -> target map.
@@ -51,6 +55,10 @@ from .errors import InvalidArgumentError
 from .shape import Shape
 
 METHODS = ("zoomout", "fast_zoomout", "icp", "fmap", "hkm")
+#: the methods whose maps :func:`reverse_check` compares with the reverse direction's. Not ICP:
+#: its maps live on 20 eigenfunctions, and the reverse map turned round there scored lower in
+#: 18 of the first 18 TOSCA_r pairs (3 worse by > 0.5, 1 better; scratch), a bias, not a choice
+REVERSIBLE = ("zoomout", "fast_zoomout")
 ENERGY_KEYS = ("energy", "distortion", "flipped", "uncovered", "descriptor", "curvature")
 
 
@@ -183,6 +191,27 @@ class PipelineConfig:
     pair better by > 0.5, 5 / 8 worse): the missing polish, and the refined maps of
     near-duplicates still differ a little; where the right map is
     reached from several hypotheses each refined copy is one more chance for it to score lowest.
+    ``reverse_check``: with ``landmarks="auto"`` and the ZoomOut methods the pipeline also
+    runs target -> source (its own landmarks, matching, verification, refinement and polish),
+    turns that map round (:func:`reversed_map`) and keeps it where it scores lower in both
+    directions' energies, by ``reverse_margin`` in their product (:func:`reverse_check`).
+    The two directions detect and match landmarks with the roles exchanged, so they fail on
+    different pairs: on 48 TOSCA_r pairs (the 29 with error > 5 and 19 others, scratch) the
+    rule kept the reverse map in 18, 8 of them better by > 0.5 (victoria1 -> victoria21 50.9
+    -> 4.2, david11 -> david6 15.2 -> 2.0, victoria2 -> victoria24 17.0 -> 2.6), 2 worse
+    (cat3 -> cat6 3.1 -> 7.6, cat1 -> cat9 6.0 -> 6.8); on 15 FAUST_r pairs in 3, none worse.
+    Scoring the turned map in the forward energy alone kept it in 34 of the 48 (the turning
+    lowers the energy by itself), with 5 maps worse; a 2 % margin instead of 5 % kept
+    tr_reg_052 -> tr_reg_087 turned (2.3 -> 3.3). ~4 s more per pair (the eigenbases and
+    landmark candidates are cached on the shapes). Off in :data:`FAST`.
+    ``reverse_guard``: (distortion share, energy product): a reverse map that wins the energy
+    must also keep distances within the first share of the forward map's (``guard_samples``
+    probe points), unless the product of the two energy ratios is below the second. On the
+    full lists without it the reverse map undid two of the veto's fixes (michael6 -> michael7
+    1.3 -> 14.9, michael10 -> michael9 1.3 -> 12.8: a limb mirrored again, 1.36 / 1.86 x the
+    distortion, energy products 0.91 / 0.77), while right reverse maps stretched distances by
+    up to 1.22 x (victoria2 -> victoria24) or won the energy by far (victoria21 -> victoria25:
+    1.40 x the distortion, product 0.09). None: no guard.
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -236,11 +265,14 @@ class PipelineConfig:
     energy_form: str = "sum"
     product_gate: float | None = 0.0275
     product_weights: dict = field(default_factory=lambda: dict(PRODUCT_WEIGHTS))
+    reverse_check: bool = True
+    reverse_margin: float = 0.05
+    reverse_guard: tuple | None = (1.2, 0.5)
 
 
 #: Faster settings (see ``refine_target_samples``, ``duplicate_share`` and ``k_polish``): ~40 %
 #: less time per pair than the default, less accurate. ``PipelineConfig(**FAST)``.
-FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None}
+FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None, "reverse_check": False}
 
 
 @dataclass
@@ -263,11 +295,12 @@ class Correspondence:
         (``1 - exp(-gap / 0.01)``; with the product energy the gap is relative, 5 % counting
         as 0.01).
     hypothesis : str
-        "none", "landmarks-0", ... or "given".
+        "none", "landmarks-0", ... or "given"; "reverse: <name>" where the reverse check kept
+        the map computed target -> source (``direction``).
     energy : dict
         Verification energy of the chosen map and its terms (``ENERGY_KEYS``).
     hypotheses : list of dict
-        Every hypothesis with its pairs and energy.
+        Every hypothesis of the forward run with its pairs and energy.
     method : str
     timings : dict of float, seconds per stage
     repairs : list of str
@@ -287,6 +320,17 @@ class Correspondence:
     score : float
         Ranking energy of the chosen map at ``k_final`` (before the polish; the "none"
         discount included), comparable with the alternatives' ``score``.
+    direction : str
+        "forward": the map was computed source -> target; "reverse": it is the map computed
+        target -> source turned round (see ``reverse_check``), ``hypothesis`` reads "reverse:
+        <its hypothesis>", and ``score`` and ``alternatives`` are the reverse run's (its energy,
+        disagreement on target vertices).
+    reverse : dict or None
+        The reverse check (:func:`reverse_check`; None where it did not run): ``kept``, the
+        reverse run's ``hypothesis``, ``forward_ratio`` and ``reverse_ratio`` (energy of the
+        reverse map over the forward map's, in the forward and in the reverse direction; the
+        reverse map is kept where both are < 1 and their product < 1 - ``reverse_margin``) and
+        ``disagreement`` between the two maps (as in ``alternatives``).
     """
 
     point_map: np.ndarray
@@ -303,6 +347,8 @@ class Correspondence:
     energy_form: str = "sum"
     alternatives: list = field(default_factory=list)
     score: float = float("nan")
+    direction: str = "forward"
+    reverse: dict | None = None
 
     @property
     def seconds(self) -> float:
@@ -467,6 +513,18 @@ def _per_candidates(shape: Shape, fn, cands):
     """``fn(cands)`` for a candidate set of ``shape``, computed once per set and kept on the shape
     (each shape is the source of some pairs and the target of others in a benchmark)."""
     return shape.memo(fn.__name__, tuple(int(v) for v in cands.indices), lambda: fn(cands))
+
+
+def _reported_pairs(source: Shape, target: Shape, point_map, selection) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_pairs_from_map` for the first five source landmarks of ``selection`` (none without landmarks)."""
+    if selection.source_landmarks is None:
+        return np.zeros((0, 2), np.int64), np.zeros(0)
+    return _pairs_from_map(source, target, point_map, selection.source_landmarks[:5], selection.target_candidates)
+
+
+def _polishes(cfg: PipelineConfig, C, method: str) -> bool:
+    """Whether the kept map of ``method`` (functional map ``C``) is polished to ``k_polish``."""
+    return cfg.k_polish is not None and cfg.k_polish > C.shape[0] and method in ("zoomout", "fast_zoomout")
 
 
 def _pairs_from_map(source, target, point_map, source_landmarks, target_candidates):
@@ -926,17 +984,13 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 repairs = []
     kept_score = _ranking(chosen["name"], chosen["energy"], cfg)
     alternatives = _alternatives(source, target, p2p, rivals, seed)
-    if cfg.k_polish is not None and cfg.k_polish > C.shape[0] and method in ("zoomout", "fast_zoomout"):
+    if _polishes(cfg, C, method):
         with timer("polish"):
             C, p2p = _polish(source, target, C, method, ss.mass, seed, cfg)
             chosen = {**chosen, "energy": _energy(source, target, p2p, probe, selection.descriptors, cfg)}
     point_map = np.asarray(p2p, dtype=np.int64)
     with timer("landmark_pairs"):
-        if selection.source_landmarks is not None:
-            lp, conf = _pairs_from_map(source, target, point_map, selection.source_landmarks[:5],
-                                       selection.target_candidates)
-        else:
-            lp, conf = np.zeros((0, 2), np.int64), np.zeros(0)
+        lp, conf = _reported_pairs(source, target, point_map, selection)
     return Correspondence(
         point_map=point_map,
         fmap=C,
@@ -953,6 +1007,108 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         alternatives=alternatives,
         score=kept_score,
     )
+
+
+def reversed_map(source: Shape, target: Shape, point_map_ts, k: int):
+    """A source -> target map from a target -> source map, through its functional map.
+
+    ``Phi_t^T M_t Phi_s[p2p_ts]`` carries source functions to the target; its transpose,
+    scaled by ``area_s / area_t`` (an isometry between shapes of different area), carries
+    target functions to the source, the pipeline's convention, and gives the point map by
+    the spectral nearest neighbour (:func:`ilc.spectral.convert.pointmap_from_fmap`).
+
+    Parameters
+    ----------
+    source, target : Shape
+    point_map_ts : (n_target,) int
+        Source vertex of each target vertex.
+    k : int
+        Eigenfunctions on each side.
+
+    Returns
+    -------
+    C : (k, k) float64
+        Target functions -> source functions.
+    point_map : (n_source,) int64
+        Target vertex of each source vertex.
+    """
+    from .spectral.convert import fmap_from_pointmap, pointmap_from_fmap
+
+    _, es = source.eigenbasis(k)
+    _, et = target.eigenbasis(k)
+    C = fmap_from_pointmap(point_map_ts, es, et, target.laplacian[1]).T * (source.area / target.area)
+    return C, pointmap_from_fmap(C, et, es)
+
+
+def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Correspondence,
+                  method: str = "zoomout", seed: int = 0, config: PipelineConfig | None = None,
+                  reverse_selection: Selection | None = None, timer=None) -> Correspondence:
+    """Step 7 (``reverse_check``): the map computed target -> source, turned round, against ``corr``.
+
+    Each direction's final map is turned round (:func:`reversed_map`, at the size of the
+    reverse map's functional map) and scored against the other's own map, each in its own
+    direction's energy: ``forward_ratio = E_st(reverse map turned) / E_st(forward map)`` and
+    ``reverse_ratio = E_ts(reverse map) / E_ts(forward map turned)``. The reverse map is kept
+    where both are below 1 and their product below ``1 - reverse_margin``, and it passes
+    ``reverse_guard`` (distortion on probe points). Turning a map round
+    through its functional map lowers its energy a little by itself (it scored lower in 43 of
+    the first 59 TOSCA_r pairs when compared in the forward energy alone, often on the same
+    map); in the two comparisons the turned map is once the contender and once the incumbent,
+    so that advantage cannot win both.
+
+    Parameters
+    ----------
+    selection, corr : the forward run's :func:`select_hypothesis` and :func:`refine_map` results
+    reverse_selection : Selection, optional
+        ``select_hypothesis(target, source, "auto", seed, config)``, where the caller already
+        has it (the benchmark refines it with several methods).
+
+    Returns
+    -------
+    Correspondence
+        ``corr`` with ``reverse`` filled in, or the reverse map turned round
+        (``direction="reverse"``; ``score`` and ``alternatives`` those of the reverse run,
+        in its energy).
+    """
+    from .verify import DistortionProbe
+
+    cfg = config or PipelineConfig()
+    timer = timer or _Timer()
+    with timer("reverse"):
+        sel_r = reverse_selection or select_hypothesis(target, source, "auto", seed, cfg)
+        rev = refine_map(target, source, sel_r, method, seed, cfg)
+        k = rev.fmap.shape[0]
+        C, p2p = reversed_map(source, target, rev.point_map, k)
+        _, p2p_ts = reversed_map(target, source, corr.point_map, k)
+        cfg_f = replace(cfg, energy_form=corr.energy_form)
+        cfg_r = replace(cfg, energy_form=rev.energy_form)
+        probe_f = selection.probe or DistortionProbe.build(source, cfg.probe_samples)
+        probe_r = sel_r.probe or DistortionProbe.build(target, cfg.probe_samples)
+        energy = _energy(source, target, p2p, probe_f, selection.descriptors, cfg_f)
+        energy_ts = _energy(target, source, p2p_ts, probe_r, sel_r.descriptors, cfg_r)
+        forward_ratio = energy["energy"] / corr.energy["energy"]
+        reverse_ratio = rev.energy["energy"] / energy_ts["energy"]
+        product = forward_ratio * reverse_ratio
+        take = forward_ratio < 1 and reverse_ratio < 1 and product < 1 - cfg.reverse_margin
+        distortion_ratio = (_guard_distortion(source, target, p2p, cfg) / _guard_distortion(source, target, corr.point_map, cfg)
+                            if take or cfg.reverse_guard is None else float("nan"))
+        if take and cfg.reverse_guard is not None:
+            # the energy prefers a limb mirrored now and then (the veto's case): a reverse map
+            # that stretches distances must win the energy by far
+            take = distortion_ratio <= cfg.reverse_guard[0] or product < cfg.reverse_guard[1]
+        check = {"kept": bool(take), "hypothesis": rev.hypothesis, "forward_ratio": float(forward_ratio),
+                 "reverse_ratio": float(reverse_ratio), "distortion_ratio": float(distortion_ratio),
+                 "disagreement": _disagreement(source, target, p2p, corr.point_map, seed, 0.05)}
+        if take:
+            point_map = np.asarray(p2p, dtype=np.int64)
+            lp, conf = _reported_pairs(source, target, point_map, selection)
+    timings = {**corr.timings, **timer.t}
+    if not take:
+        return replace(corr, reverse=check, timings=timings)
+    alternatives = [{**a, "name": f"reverse: {a['name']}"} for a in rev.alternatives]
+    return replace(corr, point_map=point_map, fmap=C, landmark_pairs=lp, pair_confidence=conf,
+                   hypothesis=f"reverse: {rev.hypothesis}", energy=energy, repairs=list(rev.repairs),
+                   alternatives=alternatives, score=rev.score, direction="reverse", reverse=check, timings=timings)
 
 
 def correspond(
@@ -990,4 +1146,7 @@ def correspond(
         raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     timer = _Timer()
     sel = select_hypothesis(source, target, landmarks, seed, cfg, timer)
-    return refine_map(source, target, sel, method, seed, cfg, timer)
+    corr = refine_map(source, target, sel, method, seed, cfg, timer)
+    if cfg.reverse_check and isinstance(landmarks, str) and landmarks == "auto" and method in REVERSIBLE:
+        corr = reverse_check(source, target, sel, corr, method, seed, cfg, timer=timer)
+    return corr
