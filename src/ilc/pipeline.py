@@ -210,8 +210,9 @@ class PipelineConfig:
     full lists without it the reverse map undid two of the veto's fixes (michael6 -> michael7
     1.3 -> 14.9, michael10 -> michael9 1.3 -> 12.8: a limb mirrored again, 1.36 / 1.86 x the
     distortion, energy products 0.91 / 0.77), while right reverse maps stretched distances by
-    up to 1.22 x (victoria2 -> victoria24) or won the energy by far (victoria21 -> victoria25:
-    1.40 x the distortion, product 0.09). None: no guard.
+    up to 1.15 x (victoria2 -> victoria24) or won the energy by far (victoria21 -> victoria25:
+    1.40 x the distortion, product 0.09); cat3 -> cat6, made wrong (3.1 -> 7.6), passes at 1.20 x.
+    None: no guard.
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
