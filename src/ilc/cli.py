@@ -180,7 +180,7 @@ def match(
     ),
     fast: bool = typer.Option(
         False, "--fast", help="No polish, no reverse check, sampled refinement iterations, duplicate contenders "
-        "refined once: about half the time, less accurate.",
+        "refined once: about a third of the default's time, less accurate.",
     ),
     one_way: bool = typer.Option(
         False, "--one-way", help="Skip the reverse check (the pipeline run target -> source too, its map kept "

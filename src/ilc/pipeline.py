@@ -35,10 +35,11 @@ The steps, each timed in ``Correspondence.timings``:
    every choice, so it refines the map without changing which one is kept).
 6. Landmark pairs reported: each source landmark and its image under the final
    map, with a confidence (agreement with a detected target landmark).
-7. With ``landmarks="auto"``, the reverse check (:func:`reverse_check`): steps 1-5 run
-   target -> source too, the map is turned round, and it replaces the forward map where
-   it scores clearly lower (the two directions find and match landmarks with the roles
-   exchanged, and fail on different pairs).
+7. With ``landmarks="auto"`` and the ZoomOut methods, the reverse check
+   (:func:`reverse_check`): steps 1-6 run target -> source too, that map is turned round,
+   and it replaces the forward map where it scores lower in both directions' energies and
+   keeps distances (the two directions find and match landmarks with the roles exchanged,
+   and fail on different pairs).
 
 Internally the target is pyFM's "shape 1" and the source "shape 2", so the
 pull-back point map ``p2p_21`` of :mod:`ilc.spectral` is the source -> target map.
@@ -185,10 +186,11 @@ class PipelineConfig:
     sqrt(area) away from where a higher-ranked contender's map sends them counts as the same
     map (often "none", a landmark set and its relocation converge to one map) and is not
     refined; None refines every contender. Both are off by default and on in :data:`FAST`
-    (``ilc match --fast``, which also turns ``k_polish`` off): a FAUST_r pair takes ~40 % less
-    time (``benchmarks/correspondence_speed.py``), and the full lists get worse
-    (``*.auto_fast.jsonl`` against the default: FAUST_r 1.64 -> 1.77, TOSCA_r 3.31 -> 3.55; no
-    pair better by > 0.5, 5 / 8 worse): the missing polish, and the refined maps of
+    (``ilc match --fast``, which also turns ``k_polish`` and ``reverse_check`` off): a FAUST_r
+    pair takes ~40 % less time than the forward run alone (``benchmarks/correspondence_speed.py``),
+    and the full lists get worse (``*.auto_fast.jsonl`` against the forward-only default:
+    FAUST_r 1.64 -> 1.77, TOSCA_r 3.31 -> 3.55; no pair better by > 0.5, 5 / 8 worse): the
+    missing polish, and the refined maps of
     near-duplicates still differ a little; where the right map is
     reached from several hypotheses each refined copy is one more chance for it to score lowest.
     ``reverse_check``: with ``landmarks="auto"`` and the ZoomOut methods the pipeline also
@@ -200,10 +202,13 @@ class PipelineConfig:
     rule kept the reverse map in 18, 8 of them better by > 0.5 (victoria1 -> victoria21 50.9
     -> 4.2, david11 -> david6 15.2 -> 2.0, victoria2 -> victoria24 17.0 -> 2.6), 2 worse
     (cat3 -> cat6 3.1 -> 7.6, cat1 -> cat9 6.0 -> 6.8); on 15 FAUST_r pairs in 3, none worse.
-    Scoring the turned map in the forward energy alone kept it in 34 of the 48 (the turning
-    lowers the energy by itself), with 5 maps worse; a 2 % margin instead of 5 % kept
-    tr_reg_052 -> tr_reg_087 turned (2.3 -> 3.3). ~4 s more per pair (the eigenbases and
-    landmark candidates are cached on the shapes). Off in :data:`FAST`.
+    Scoring the turned map in the forward energy alone (with the swap guard) kept it in 33 of
+    the 48 (the turning lowers the energy by itself), with 5 maps worse; without the margin
+    (product < 1) it kept tr_reg_052 -> tr_reg_087 turned (2.3 -> 3.3). Full lists
+    (``benchmarks/results/*.auto_unguarded.jsonl`` with ``*.auto_guarded_pairs.jsonl``, against
+    ``*.auto_forward.jsonl``): FAUST_r 1.64 -> 1.59, TOSCA_r 3.31 -> 2.87, reverse map kept in
+    72 / 61 pairs, 6 / 13 better by > 0.5, 0 / 2 worse. ~4.5 s more per pair (the eigenbases
+    and landmark candidates are cached on the shapes). Off in :data:`FAST`.
     ``reverse_guard``: (distortion share, energy product): a reverse map that wins the energy
     must also keep distances within the first share of the forward map's (``guard_samples``
     probe points), unless the product of the two energy ratios is below the second. On the
@@ -271,8 +276,9 @@ class PipelineConfig:
     reverse_guard: tuple | None = (1.2, 0.5)
 
 
-#: Faster settings (see ``refine_target_samples``, ``duplicate_share`` and ``k_polish``): ~40 %
-#: less time per pair than the default, less accurate. ``PipelineConfig(**FAST)``.
+#: Faster settings (see ``refine_target_samples``, ``duplicate_share``, ``k_polish`` and
+#: ``reverse_check``): about a third of the default's time per pair (0.6 of it without the
+#: reverse check), less accurate. ``PipelineConfig(**FAST)``.
 FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None, "reverse_check": False}
 
 
@@ -330,7 +336,9 @@ class Correspondence:
         The reverse check (:func:`reverse_check`; None where it did not run): ``kept``, the
         reverse run's ``hypothesis``, ``forward_ratio`` and ``reverse_ratio`` (energy of the
         reverse map over the forward map's, in the forward and in the reverse direction; the
-        reverse map is kept where both are < 1 and their product < 1 - ``reverse_margin``) and
+        reverse map is kept where both are < 1 and their product < 1 - ``reverse_margin``, and
+        it passes ``reverse_guard``), ``distortion_ratio`` (its guard distortion over the
+        forward map's; NaN where the energies already kept the forward map) and
         ``disagreement`` between the two maps (as in ``alternatives``).
     """
 
