@@ -109,7 +109,7 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
             extra["rank_right10"] = int(ok10.sum())
             extra["rank_pairs"] = int(len(ok10))
         sel_r, t_rsel = None, 0.0
-        if mode == "auto" and cfg.reverse_check:
+        if mode == "auto" and cfg.reverse_check and any(r in REVERSIBLE for r in refines):
             # the reverse direction's selection, shared by the refinements like the forward one
             t0 = time.perf_counter()
             sel_r = select_hypothesis(sb, sa, "auto", 0, cfg)

@@ -763,6 +763,13 @@ def _passes_guard(source: Shape, target: Shape, proposal, reference, cfg: Pipeli
             <= (1 + cfg.swap_guard) * _guard_distortion(source, target, reference, cfg))
 
 
+def _selection_probe(source: Shape, selection, cfg: PipelineConfig):
+    """The verification's distortion probe of ``selection`` (built on ``source`` where it has none)."""
+    from .verify import DistortionProbe
+
+    return selection.probe or DistortionProbe.build(source, cfg.probe_samples)
+
+
 def _guard_distortion(source: Shape, target: Shape, point_map, cfg: PipelineConfig) -> float:
     """Geodesic distortion of a map on ``guard_samples`` probe points (kept on the source)."""
     from .verify import DistortionProbe
@@ -923,9 +930,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
 
     with timer("refine"):
         ranked = selection.ranked
-        from .verify import DistortionProbe
-
-        probe = selection.probe or DistortionProbe.build(source, cfg.probe_samples)
+        probe = _selection_probe(source, selection, cfg)
         # the energy chooses among the first ``recheck`` contenders; the veto looks deeper
         depth = max(cfg.recheck, cfg.veto_depth if cfg.distortion_veto is not None else 0)
         close = [(i, r) for i, r in enumerate(ranked[:depth])
@@ -1079,8 +1084,6 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
         (``direction="reverse"``; ``score`` and ``alternatives`` those of the reverse run,
         in its energy).
     """
-    from .verify import DistortionProbe
-
     cfg = config or PipelineConfig()
     timer = timer or _Timer()
     with timer("reverse"):
@@ -1091,8 +1094,8 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
         _, p2p_ts = reversed_map(target, source, corr.point_map, k)
         cfg_f = replace(cfg, energy_form=corr.energy_form)
         cfg_r = replace(cfg, energy_form=rev.energy_form)
-        probe_f = selection.probe or DistortionProbe.build(source, cfg.probe_samples)
-        probe_r = sel_r.probe or DistortionProbe.build(target, cfg.probe_samples)
+        probe_f = _selection_probe(source, selection, cfg)
+        probe_r = _selection_probe(target, sel_r, cfg)
         energy = _energy(source, target, p2p, probe_f, selection.descriptors, cfg_f)
         energy_ts = _energy(target, source, p2p_ts, probe_r, sel_r.descriptors, cfg_r)
         forward_ratio = energy["energy"] / corr.energy["energy"]
