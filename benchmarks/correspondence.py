@@ -33,6 +33,7 @@ import json
 import os
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -69,7 +70,8 @@ def run_pyfm(mesh_target, mesh_source, landmarks=None):
 
 def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES, overrides=None, refines=REFINES):
     from ilc.evaluation import GroundTruthDistances, is_flipped, landmark_pair_correct, map_error
-    from ilc.pipeline import REVERSIBLE, PipelineConfig, refine_map, reverse_check, select_hypothesis
+    from ilc.pipeline import (REVERSIBLE, PipelineConfig, _fine_map, coarse_copy, lift_map, refine_map, reverse_check,
+                              select_hypothesis)
 
     sa, sb = col.shape(a), col.shape(b)
     vts_a, vts_b = col.correspondence(a), col.correspondence(b)
@@ -86,18 +88,41 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
         }
 
     cfg = PipelineConfig(**(overrides or {}))
+    # the ZoomOut methods choose their map on decimated copies (coarse_vertices), as correspond
+    # does, and carry it to the full meshes; the other refinements run at full resolution
+    ca, cb = (coarse_copy(sa, cfg), coarse_copy(sb, cfg)) if cfg.coarse_vertices is not None else (sa, sb)
+    multires = (ca is not sa or cb is not sb) and any(r in REVERSIBLE for r in refines)
+    if multires and any(r not in REVERSIBLE for r in refines):
+        raise SystemExit("with coarse_vertices, run the ZoomOut and the other refinements separately (--refines)")
+    if multires:
+        sa_run, sb_run = ca, cb
+    else:
+        sa_run, sb_run = sa, sb
+
+    def fine(p2p, refine):
+        """A map between the shapes the pipeline ran on, on the full meshes (refined for the final maps)."""
+        if not multires:
+            return p2p
+        return np.asarray(_fine_map(sa, sb, ca, cb, p2p, refine, 0, cfg)[1])
+
     for mode in modes:
         t0 = time.perf_counter()
-        sel = select_hypothesis(sa, sb, mode, 0, cfg)
+        sel = select_hypothesis(sa_run, sb_run, mode, 0, cfg)
         t_sel = time.perf_counter() - t0
         extra = {"hypothesis": sel.name, "energy_form": sel.energy_form}
+        if multires:
+            extra["resolution"] = [ca.n_vertices, cb.n_vertices]
         if mode == "auto":
-            errs = [100 * map_error(m, vts_a, gt) for m in sel.maps]
+            # the cheap maps of the hypotheses, carried to the full meshes by nearest vertices
+            errs = [100 * map_error(lift_map(sa, sb, sa_run, sb_run, m), vts_a, gt) for m in sel.maps]
             extra["hypothesis_errors"] = errs
             extra["hypothesis_energies"] = [h["energy"] for h in sel.hypotheses]
             extra["hypothesis_names"] = [h["name"] for h in sel.hypotheses]
             extra["picked_best"] = bool(np.argmin(extra["hypothesis_energies"]) == np.argmin(errs))
             hyp_pairs = [np.asarray(h["pairs"]) for h in sel.hypotheses if h["pairs"] is not None]
+            if multires:  # vertices of the decimated copies -> the nearest full-mesh vertices
+                hyp_pairs = [np.stack([sa.nearest_vertex(ca.vertices[p[:, 0]]), sb.nearest_vertex(cb.vertices[p[:, 1]])],
+                                      axis=1) for p in hyp_pairs]
             if len(hyp_pairs):  # the matcher's own best assignment
                 ok05 = landmark_pair_correct(sa, sb, hyp_pairs[0], vts_a, vts_b, 0.05)
                 ok10 = landmark_pair_correct(sa, sb, hyp_pairs[0], vts_a, vts_b, 0.1)
@@ -112,14 +137,18 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
         if mode == "auto" and cfg.reverse_check and any(r in REVERSIBLE for r in refines):
             # the reverse direction's selection, shared by the refinements like the forward one
             t0 = time.perf_counter()
-            sel_r = select_hypothesis(sb, sa, "auto", 0, cfg)
+            sel_r = select_hypothesis(sb_run, sa_run, "auto", 0, cfg)
             t_rsel = time.perf_counter() - t0
         for refine in refines:
             t1 = time.perf_counter()
-            corr = refine_map(sa, sb, sel, refine, 0, cfg)
+            corr = refine_map(sa_run, sb_run, sel, refine, 0, cfg)
             forward = corr
             if sel_r is not None and refine in REVERSIBLE:
-                corr = reverse_check(sa, sb, sel, corr, refine, 0, cfg, reverse_selection=sel_r)
+                corr = reverse_check(sa_run, sb_run, sel, corr, refine, 0, cfg, reverse_selection=sel_r)
+            final_map = fine(corr.point_map, refine)
+            if multires and len(corr.landmark_pairs):
+                src = sa.nearest_vertex(ca.vertices[corr.landmark_pairs[:, 0]])
+                corr = replace(corr, landmark_pairs=np.stack([src, final_map[src]], axis=1))
             dt = t_sel + t_rsel + time.perf_counter() - t1
             ex = dict(extra)
             if mode == "auto":
@@ -134,7 +163,7 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
                 else:
                     ex.update(final_hypothesis=corr.hypothesis,
                               forward_hypothesis=forward.hypothesis,
-                              forward_error=100 * map_error(forward.point_map, vts_a, gt))
+                              forward_error=100 * map_error(fine(forward.point_map, refine), vts_a, gt))
                 ex["repairs"] = list(corr.repairs)
                 ex["final_energy"] = {k: float(v) for k, v in corr.energy.items()}
                 ex["final_score"] = corr.score
@@ -143,7 +172,7 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
                 ok05 = landmark_pair_correct(sa, sb, corr.landmark_pairs, vts_a, vts_b, 0.05)
                 ok10 = landmark_pair_correct(sa, sb, corr.landmark_pairs, vts_a, vts_b, 0.1)
                 ex.update(pairs=int(len(ok05)), right05=int(ok05.sum()), right10=int(ok10.sum()))
-            record(f"ilc-{refine}-{mode}", corr.point_map, dt, ex)
+            record(f"ilc-{refine}-{mode}", final_map, dt, ex)
     if pyfm:
         t0 = time.perf_counter()
         mt, ms = _pyfm_mesh(col, b, pyfm_cache), _pyfm_mesh(col, a, pyfm_cache)

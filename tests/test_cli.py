@@ -115,6 +115,7 @@ def test_match_json_map_file_and_pictures(tmp_path):
     for key in ("landmark_pairs", "confidence", "hypothesis", "repairs", "seconds", "timings"):
         assert key in res
     assert res["reverse"]["kept"] == (res["direction"] == "reverse") and "reverse" in res["timings"]
+    assert res["resolution"] is None and "fine" not in res["timings"]  # full resolution by default
     assert any(h["name"].startswith("relocated, swap") for h in res["hypotheses"])
     assert "repair" in res["timings"]
     # the rival maps the choice was made among (on this pair every one scores worse)
@@ -166,6 +167,26 @@ def test_match_fast_uses_the_fast_settings(monkeypatch):
     cfg = seen[0]
     assert all(getattr(cfg, k) == v for k, v in pipeline.FAST.items())
     assert cfg.repair_rounds == 0  # --no-repair still holds
+
+
+def test_match_coarse_chooses_on_decimated_copies(monkeypatch):
+    import ilc.pipeline as pipeline
+
+    seen = []
+    real = pipeline.correspond
+
+    def spy(*args, config=None, **kw):
+        seen.append(config)
+        return real(*args, config=config, **kw)
+
+    monkeypatch.setattr(pipeline, "correspond", spy)
+    src, tgt = _example_paths()
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--coarse", "--one-way", "--no-repair", "--json"])
+    assert r.exit_code == 0, r.output
+    res = json.loads(r.stdout)
+    assert seen[0].coarse_vertices == pipeline.COARSE_VERTICES
+    assert len(res["resolution"]) == 2 and all(1000 < n < 2250 for n in res["resolution"])
+    assert {"decimate", "fine"} <= set(res["timings"]) and len(res["landmark_pairs"]) >= 3
 
 
 def test_match_product_energy_and_bad_energy():

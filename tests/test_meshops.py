@@ -58,3 +58,25 @@ def test_mean_curvature_sign_follows_convexity():
     v[0] *= 0.8
     H = Shape(v, f).mean_curvature
     assert H[0] < 0 < np.median(H)
+
+
+def test_close_boundary_loops_restores_a_closed_oriented_surface():
+    """Two holes cut into a sphere (one face, and a vertex's whole fan) are closed by fans
+    around new centre vertices, oriented like their neighbours: no boundary, no edge
+    oriented against its neighbour, Euler characteristic 2 again."""
+    from ilc.meshops import boundary_edges, close_boundary_loops, inconsistently_oriented_edges, unique_edges
+
+    v, f = icosphere(3)
+    fan = np.flatnonzero((f == 0).any(axis=1))
+    cut = np.setdiff1d(np.arange(len(f)), np.r_[fan, [len(f) - 1]])
+    f_cut = f[cut]
+    # vertex 0 is now unused: keep it, the closure only adds vertices
+    assert len(boundary_edges(f_cut)) == len(fan) + 3
+    v2, f2 = close_boundary_loops(v, f_cut)
+    assert len(v2) == len(v) + 2 and len(f2) == len(f_cut) + len(fan) + 3
+    assert len(boundary_edges(f2)) == 0 and len(inconsistently_oriented_edges(f2)) == 0
+    used = np.unique(f2)
+    assert len(used) - len(unique_edges(f2)[0]) + len(f2) == 2
+    # a closed mesh is returned as it is
+    v3, f3 = close_boundary_loops(v, f)
+    assert v3 is v and np.array_equal(f3, f)

@@ -4,7 +4,11 @@ import pytest
 from ilc.datasets import example_collection
 from ilc.errors import InvalidArgumentError
 from ilc.evaluation import GroundTruthDistances, landmark_pair_correct, map_error
-from ilc.pipeline import correspond
+from ilc.pipeline import PipelineConfig, correspond
+
+
+#: the decimated copies (``coarse_vertices``, an option; the default runs at full resolution)
+COARSE = {"coarse_vertices": 1500}
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +26,6 @@ def auto(example):
 @pytest.fixture(scope="module")
 def forward(example):
     """The default without the reverse check (the forward run alone)."""
-    from ilc.pipeline import PipelineConfig
 
     _, a, b = example
     return correspond(a, b, config=PipelineConfig(reverse_check=False))
@@ -46,6 +49,49 @@ def test_auto_map_is_accurate_and_complete(example, auto, tmp_path_factory):
     assert 0 <= auto.energy["flipped"] < 0.3
 
 
+def test_coarse_option_chooses_on_decimated_copies_and_refines_on_the_full_meshes(example, auto, tmp_path_factory):
+    """With ``coarse_vertices`` steps 1-8 run on copies of ~1500 vertices; the map, its
+    functional map and the landmark pairs are on the full meshes: the fine ZoomOut reaches far
+    more target vertices than the ~1500 a map carried over from the copies could, and the map is
+    as accurate as the full-resolution default's here. User-given pairs move to the copies."""
+    col, a, b = example
+    assert auto.resolution is None and "fine" not in auto.timings  # the default: full resolution
+    corr = correspond(a, b, config=PipelineConfig(**COARSE))
+    ns, nt = corr.resolution
+    assert 1000 < ns < 2250 and 1000 < nt < 2250
+    assert {"decimate", "fine"} <= set(corr.timings)
+    assert corr.fmap.shape == (150, 150) and corr.point_map.shape == (a.n_vertices,)
+    assert len(np.unique(corr.point_map)) > 3000
+    assert corr.landmark_pairs.max() < min(a.n_vertices, b.n_vertices)
+    np.testing.assert_array_equal(corr.landmark_pairs[:, 1], corr.point_map[corr.landmark_pairs[:, 0]])
+    d = tmp_path_factory.mktemp("gtc")
+    assert _map_error(col, corr.point_map, d) < _map_error(col, auto.point_map, d) + 0.2
+    given = correspond(a, b, landmarks=corr.landmark_pairs, config=PipelineConfig(**COARSE))
+    assert given.hypothesis == "given" and given.resolution == corr.resolution
+    assert _map_error(col, given.point_map, d) < 3.0
+
+
+def test_coarse_copy_is_kept_and_skipped_where_it_cannot_help(example, sphere_shape, monkeypatch):
+    import ilc.meshops
+    from ilc.pipeline import coarse_copy
+    from ilc.shape import Shape
+
+    _, a, _ = example
+    cfg = PipelineConfig(**COARSE)
+    c = coarse_copy(a, cfg)
+    assert c is not a and c is coarse_copy(a, cfg) and abs(c.n_vertices - 1500) < 100
+    assert c.n_vertices - len(c.edges) + len(c.faces) == 2  # closed and manifold, no holes
+    assert coarse_copy(a) is a  # the default: no copies
+    assert sphere_shape.n_vertices < 1500 * 1.5 and coarse_copy(sphere_shape, cfg) is sphere_shape
+
+    def broken(*args, **kw):
+        raise RuntimeError("decimator failed")
+
+    monkeypatch.setattr(ilc.meshops, "decimate", broken)
+    fresh = Shape(a.vertices, a.faces, name="fresh")
+    assert coarse_copy(fresh, cfg) is fresh  # a failed decimation: the mesh as given
+
+
 def test_returned_landmark_pairs_are_right(example, auto):
     col, a, b = example
     ok = landmark_pair_correct(a, b, auto.landmark_pairs, col.correspondence("tr_reg_000"),
@@ -64,7 +110,6 @@ def test_polish_refines_the_chosen_map_only(example, forward, tmp_path_factory):
     """The default continues the chosen map's ZoomOut to k_polish eigenfunctions: the same
     hypothesis as without the polish, a larger functional map, and a map at least as good
     (measured on this pair: 1.38 -> 1.31). The forward run, without the reverse check."""
-    from ilc.pipeline import PipelineConfig
 
     col, a, b = example
     auto = forward
@@ -111,6 +156,7 @@ def test_other_methods_run_and_map_sensibly(example, method, tmp_path_factory):
     pairs = np.stack([vts_a[[100, 1500, 2500, 3500, 4500]], vts_b[[100, 1500, 2500, 3500, 4500]]], axis=1)
     corr = correspond(a, b, method=method, landmarks=pairs)
     assert corr.hypothesis == "given"
+    assert corr.resolution is None
     err = _map_error(col, corr.point_map, tmp_path_factory.mktemp("gt3"))
     assert err < 12.0, (method, err)
 
@@ -138,7 +184,6 @@ def test_verification_rejects_the_turned_round_map(faust, pair, tmp_path_factory
     err = 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt)
     assert err < 5.0, err
     assert np.isfinite(corr.energy["descriptor"])
-    from ilc.pipeline import PipelineConfig
 
     old = PipelineConfig(reverse_check=False, descriptor_weight=0.0, curvature_weight=0.0, coverage_weight=0.0, symmetry_swaps=0,
                          recheck=2, recheck_margin=0.25, relocate_swaps=False, repair_rounds=0)
@@ -179,7 +224,6 @@ def test_repair_fixes_a_limb_sent_to_its_mirror_partner(faust, pair, tmp_path_fa
     energy the repair was built with (no curvature term, which now gets these two right
     before any repair) against the configuration before it (no repair, no recheck guard),
     and the default checked to stay right."""
-    from ilc.pipeline import PipelineConfig
 
     a, b = faust.shape(pair[0]), faust.shape(pair[1])
     gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt5"))
@@ -199,7 +243,6 @@ def test_curvature_term_rejects_the_turned_round_map(faust, pair, tmp_path_facto
     """Pairs where the body turned round (error ~52) beat the right map on distortion, turned
     triangles and WKS (benchmarks/results/FAUST_r.auto_nocurv.jsonl); the smoothed mean curvature
     residual of the verification energy must reject it."""
-    from ilc.pipeline import PipelineConfig
 
     a, b = faust.shape(pair[0]), faust.shape(pair[1])
     gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt6"))
@@ -217,7 +260,6 @@ def test_product_energy_keeps_the_map_right_in_every_part(tosca, pair, tmp_path_
     (error ~15, benchmarks/results/TOSCA_r.auto_nocov.jsonl): its curvature and WKS residuals were a
     little lower, while the right map stretched distances less; the product energy compares
     the terms in proportion and keeps the right one (TOSCA_r.auto_product.jsonl)."""
-    from ilc.pipeline import PipelineConfig
 
     a, b = tosca.shape(pair[0]), tosca.shape(pair[1])
     gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt8"))
@@ -236,7 +278,6 @@ def test_coverage_term_keeps_the_map_right_in_every_part(request, collection, pa
     wrong place (error 27.1 / 14.3, benchmarks/results/*.auto_nocov.jsonl); with the
     uncovered share of the target in the sum (weight 1, half of it on the cheap maps) the
     default keeps the right one (*.auto_cov.jsonl: 2.5 / 0.9)."""
-    from ilc.pipeline import PipelineConfig
 
     col = request.getfixturevalue(collection)
     a, b = col.shape(pair[0]), col.shape(pair[1])
@@ -252,7 +293,6 @@ def test_product_gate_verifies_dissimilar_shapes_with_the_product(tosca, pair, t
     """Cat pairs whose every cheap map leaves a curvature residual above ``product_gate``: the
     sum kept a map wrong in a part (8.2 / 7.5, benchmarks/results/TOSCA_r.auto_cov.jsonl, no gate); the
     gate switches the pair to the product energy, which keeps a better one (3.2 / 4.5)."""
-    from ilc.pipeline import PipelineConfig
 
     a, b = tosca.shape(pair[0]), tosca.shape(pair[1])
     gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt10"))
@@ -280,7 +320,6 @@ def test_distortion_veto_replaces_a_map_with_a_limb_mirrored(request, collection
     TOSCA_r.auto_notier.jsonl) the right map has 0.72 of the distortion and half the turned
     triangles (``veto_flip_tier``). The default arm also checks ``reverse_guard``: without it the
     reverse map undid the michael fixes (a limb mirrored again, benchmarks/results/TOSCA_r.auto.jsonl)."""
-    from ilc.pipeline import PipelineConfig
 
     col = request.getfixturevalue(collection)
     a, b = col.shape(pair[0]), col.shape(pair[1])
@@ -295,7 +334,6 @@ def test_no_landmarks_map_is_always_rechecked(tosca, tmp_path_factory):
     but its refined map scores lowest and keeps distances best; before it was always refined
     the landmarks made the map worse (3.2 against 1.1 without landmarks,
     benchmarks/results/TOSCA_r.auto_nochallenger.jsonl)."""
-    from ilc.pipeline import PipelineConfig
 
     a, b = tosca.shape("dog0"), tosca.shape("dog5")
     gt = GroundTruthDistances(b, tosca.correspondence("dog5"), "test-dog5", tmp_path_factory.mktemp("gt12"))
@@ -338,7 +376,6 @@ def test_distortion_veto_needs_clearly_lower_distortion_and_no_more_flips(monkey
     """The veto's rule on its own (distortions stubbed): a rival replaces the kept map only with
     distortion <= distortion_veto x the kept one's and no larger share of turned triangles (a
     mirror keeps distances but turns them over); among several, the lowest distortion wins."""
-    from ilc.pipeline import PipelineConfig
 
     cfg = PipelineConfig(distortion_veto=0.8)
     entry, veto = _stubbed_veto(monkeypatch, {"kept": 0.05, "mirror": 0.02, "close": 0.042, "clear": 0.039,
@@ -356,7 +393,6 @@ def test_distortion_veto_goes_further_where_far_fewer_triangles_turn(monkeypatch
     """``veto_flip_tier``: a rival with distortion between distortion_veto and the tier's share of
     the kept map's replaces it only if it also turns at most the tier's share of its triangles
     over (michael6 -> michael7: 0.72 of the distortion, half the turned triangles)."""
-    from ilc.pipeline import PipelineConfig
 
     cfg = PipelineConfig(distortion_veto=0.65, veto_flip_tier=(0.8, 0.6))
     entry, veto = _stubbed_veto(monkeypatch, {"kept": 0.05, "limb": 0.036, "turned": 0.036, "far": 0.042})
@@ -428,7 +464,6 @@ def test_reverse_check_keeps_the_lower_scoring_direction(example, auto, forward,
     """Both directions are scored, each in its own energy; the reverse map is kept only where it
     scores lower in both, by the margin in their product, and otherwise the forward map is
     returned untouched."""
-    from ilc.pipeline import PipelineConfig
 
     col, a, b = example
     check = auto.reverse
@@ -454,7 +489,6 @@ def test_reverse_direction_fixes_a_pair_the_forward_one_gets_wrong(tosca, pair, 
     crouching target half mirrored), while the pipeline run target -> source finds the right
     one, and it scores lower in both directions' energies (2.0 / 4.2; scratch measurement
     before benchmarks/results/TOSCA_r.auto.jsonl)."""
-    from ilc.pipeline import PipelineConfig
 
     a, b = tosca.shape(pair[0]), tosca.shape(pair[1])
     gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt13"))

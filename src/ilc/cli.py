@@ -186,6 +186,11 @@ def match(
         False, "--one-way", help="Skip the reverse check (the pipeline run target -> source too, its map kept "
         "where it scores clearly lower): ~40 % less time, less accurate on hard pairs.",
     ),
+    coarse: bool = typer.Option(
+        False, "--coarse", help="Choose the map on copies decimated to ~1500 vertices, then refine it on the "
+        "full meshes (ZoomOut methods): ~2.5x faster than the default, less accurate on the benchmarks "
+        "(FAUST_r 1.75 / TOSCA_r 3.47 against 1.59 / 2.87).",
+    ),
     energy: str = typer.Option(
         "auto", "--energy",
         help="Verification energy: auto (default: the sum, or the product where the shapes differ in parts), "
@@ -195,7 +200,7 @@ def match(
     """Dense point-to-point map from SOURCE to TARGET."""
     with _errors():
         from .io import dumps_json, read_indices, write_indices
-        from .pipeline import ENERGY_KEYS, FAST, METHODS, PipelineConfig, correspond
+        from .pipeline import COARSE_VERTICES, ENERGY_KEYS, FAST, METHODS, PipelineConfig, correspond
 
         if method not in METHODS:
             _fail(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
@@ -224,6 +229,8 @@ def match(
             config = replace(config, **FAST)
         if one_way:
             config.reverse_check = False
+        if coarse:
+            config.coarse_vertices = COARSE_VERTICES
         corr = correspond(source, target, method=method, landmarks=lm, seed=seed, config=config)
         prog.close()
         point_map = target.input_index[corr.point_map]
@@ -247,6 +254,7 @@ def match(
                         "hypothesis": corr.hypothesis,
                         "direction": corr.direction,
                         "reverse": corr.reverse,
+                        "resolution": corr.resolution,
                         "repairs": corr.repairs,
                         "energy": corr.energy,
                         "energy_form": corr.energy_form,

@@ -228,12 +228,20 @@ def subdivide(vertices: np.ndarray, faces: np.ndarray, face_mask: np.ndarray | N
     return new_vertices, np.concatenate(out).astype(np.int64)
 
 
-def decimate(vertices: np.ndarray, faces: np.ndarray, target_vertices: int):
+def decimate(vertices: np.ndarray, faces: np.ndarray, target_vertices: int, aggressiveness: int = 7,
+             close_holes: bool = False):
     """Quadric-error decimation to about ``target_vertices`` vertices.
 
     Uses ``fast_simplification`` (a maintained quadric decimator). The result is
     cleaned of unused vertices, degenerate and duplicate faces, and reduced to
     its largest connected component.
+
+    ``aggressiveness``: the decimator's ``agg``. At its default 7, FAUST_r shapes reduced to
+    1500 vertices came out with a few non-manifold edges, whose removal leaves small holes
+    (Euler characteristic -2 instead of 2); at 3 they stay closed and manifold, but 34 of the
+    76 TOSCA_r shapes still lost one or two faces' worth of surface there.
+    ``close_holes``: close the boundary loops left after that cleanup (:func:`close_boundary_loops`;
+    for a mesh that was closed before decimation).
 
     Returns
     -------
@@ -245,10 +253,13 @@ def decimate(vertices: np.ndarray, faces: np.ndarray, target_vertices: int):
     if target_vertices >= n:
         return vertices.copy(), faces.copy()
     reduction = 1.0 - target_vertices / n
+    # the decimator's error thresholds are absolute: at unit area it treats every scale alike
+    # (TOSCA_r, in cm, was barely reduced at aggressiveness 3 without this)
+    scale = float(np.sqrt(face_areas(vertices, faces).sum()))
     v, f = fast_simplification.simplify(
-        vertices.astype(np.float32), faces.astype(np.int32), target_reduction=reduction
+        (vertices / scale).astype(np.float32), faces.astype(np.int32), target_reduction=reduction, agg=aggressiveness
     )
-    v = np.asarray(v, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64) * scale
     f = np.asarray(f, dtype=np.int64)
     f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
     areas = face_areas(v, f)
@@ -257,7 +268,61 @@ def decimate(vertices: np.ndarray, faces: np.ndarray, target_vertices: int):
     f = f[np.sort(first)]
     f = _drop_non_manifold(v, f)
     v, f, _ = submesh(v, f, largest_component_mask(f, len(v)))
+    if close_holes:
+        v, f = close_boundary_loops(v, f)
     return v, f
+
+
+def boundary_edges(faces: np.ndarray) -> np.ndarray:
+    """Directed edges (a, b) of the faces whose reverse (b, a) belongs to no face, shape (k, 2)."""
+    f = np.asarray(faces, dtype=np.int64)
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    n = int(f.max()) + 1
+    return e[~np.isin(e[:, 1] * n + e[:, 0], e[:, 0] * n + e[:, 1])]
+
+
+def close_boundary_loops(vertices: np.ndarray, faces: np.ndarray):
+    """Close every boundary loop by a fan of triangles around a new vertex at its centroid.
+
+    The new faces are oriented like their neighbours (each boundary edge a -> b gets the face
+    (b, a, centre)). Where the boundary is not a set of simple loops (a vertex with two
+    boundary edges leaving it), the mesh is returned unchanged.
+
+    Returns
+    -------
+    vertices : (n + loops, 3) float64, faces : (m + boundary edges, 3) int64
+    """
+    f = np.asarray(faces, dtype=np.int64)
+    edges = boundary_edges(f)
+    if len(edges) == 0:
+        return vertices, f
+    nxt: dict[int, int] = {}
+    for a, b in edges.tolist():
+        if a in nxt:
+            return vertices, f
+        nxt[a] = b
+    v = [np.asarray(vertices, dtype=np.float64)]
+    new_faces = [f]
+    n = len(vertices)
+    seen: set[int] = set()
+    for start in list(nxt):
+        if start in seen:
+            continue
+        loop, x = [], start
+        while x not in seen:
+            seen.add(x)
+            loop.append(x)
+            x = nxt.get(x)
+            if x is None:
+                return vertices, f
+        if x != start:
+            return vertices, f
+        centre = n
+        n += 1
+        v.append(np.asarray(vertices)[loop].mean(axis=0, keepdims=True))
+        ring = np.asarray(loop)
+        new_faces.append(np.stack([np.roll(ring, -1), ring, np.full(len(ring), centre)], axis=1))
+    return np.concatenate(v), np.concatenate(new_faces)
 
 
 def _drop_non_manifold(v: np.ndarray, f: np.ndarray, max_rounds: int = 10) -> np.ndarray:

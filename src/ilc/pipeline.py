@@ -40,6 +40,9 @@ The steps, each timed in ``Correspondence.timings``:
    and it replaces the forward map where it scores lower in both directions' energies and
    keeps distances (the two directions find and match landmarks with the roles exchanged,
    and fail on different pairs).
+8. Optionally (``PipelineConfig.coarse_vertices``, ``ilc match --coarse``), for the ZoomOut
+   methods steps 1-7 run on decimated copies of the two shapes and the chosen map is then
+   carried to the full meshes and refined there by ZoomOut (:func:`_fine_map`): faster.
 
 Internally the target is pyFM's "shape 1" and the source "shape 2", so the
 pull-back point map ``p2p_21`` of :mod:`ilc.spectral` is the source -> target map.
@@ -218,6 +221,23 @@ class PipelineConfig:
     up to 1.15 x (victoria2 -> victoria24) or won the energy by far (victoria21 -> victoria25:
     1.40 x the distortion, product 0.09); cat3 -> cat6, made wrong (3.1 -> 7.6), passes at 1.20 x.
     None: no guard.
+    ``coarse_vertices`` (``ilc match --coarse``; None, the default: every step at full
+    resolution): for the ZoomOut methods, a shape with more than ``coarse_factor`` x this many
+    vertices is decimated to about this many (:func:`coarse_copy`: quadric decimation at
+    aggressiveness 3, holes the cleanup leaves closed; kept on the shape), steps 1-7 run on the
+    decimated copies, and the chosen map is carried to the full meshes (nearest vertices) and
+    refined there: its functional map on ``fine_k0`` eigenfunctions, then ZoomOut to
+    ``k_polish`` (``k_final`` without it) in steps of ``fine_step`` (:func:`_fine_map`). Full
+    lists at 1500 (``benchmarks/results/*.coarse.jsonl``): FAUST_r 1.75 (median 1.50; one map turned round, tr_reg_024 -> tr_reg_043, 49.2; 1.59 /
+    1.50 at full resolution), TOSCA_r 3.47 (median 1.90; 2.87 / 1.88): better than full resolution
+    on some hard pairs (dog3 -> dog6 9.4 -> 1.4, centaur2 -> centaur3 9.3 -> 2.0), worse on more
+    (david1 -> david6 2.3 -> 20.0, dog5 -> dog8 2.0 -> 17.9): the maps without landmarks are worse
+    on the copies (TOSCA_r 5.50 -> 7.50), so the copies are an option for speed, not the default. A first run with the
+    decimator at its default aggressiveness left holes (Euler characteristic -2 on FAUST_r
+    shapes) and turned tr_reg_033 -> tr_reg_038 wrong (1.79 -> 24.28); with aggressiveness 3 but
+    the holes left open (34 of 76 TOSCA_r copies), the pairs with such a shape came out at 2.81
+    against 1.72 on their first 43. The methods "icp", "fmap" and "hkm" always run at full
+    resolution; where the decimation fails the shape is used as given.
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -274,7 +294,14 @@ class PipelineConfig:
     reverse_check: bool = True
     reverse_margin: float = 0.05
     reverse_guard: tuple | None = (1.2, 0.5)
+    coarse_vertices: int | None = None
+    coarse_factor: float = 1.5
+    fine_k0: int = 50
+    fine_step: int = 10
 
+
+#: ``coarse_vertices`` of ``ilc match --coarse`` (the benchmarked size of the decimated copies)
+COARSE_VERTICES = 1500
 
 #: Faster settings (see ``refine_target_samples``, ``duplicate_share``, ``k_polish`` and
 #: ``reverse_check``): about a third of the default's time per pair (0.6 of it without the
@@ -340,6 +367,12 @@ class Correspondence:
         it passes ``reverse_guard``), ``distortion_ratio`` (its guard distortion over the
         forward map's; NaN where the energies already kept the forward map) and
         ``disagreement`` between the two maps (as in ``alternatives``).
+    resolution : tuple of int or None
+        (source vertices, target vertices) of the decimated copies that steps 1-7 ran on
+        (``PipelineConfig.coarse_vertices``); then ``hypotheses``, ``energy``, ``score``,
+        ``alternatives`` and ``reverse`` describe the maps between those copies, while
+        ``point_map``, ``fmap`` and ``landmark_pairs`` are on the full meshes. None where every
+        step ran at full resolution.
     """
 
     point_map: np.ndarray
@@ -358,6 +391,7 @@ class Correspondence:
     score: float = float("nan")
     direction: str = "forward"
     reverse: dict | None = None
+    resolution: tuple | None = None
 
     @property
     def seconds(self) -> float:
@@ -632,12 +666,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
                 f"landmarks must be 'auto', 'none', 'rank' or an array of pairs, got {landmarks!r}"
             )
     else:
-        pairs = np.asarray(landmarks, dtype=np.int64).reshape(-1, 2)
-        if len(pairs) == 0:
-            raise InvalidArgumentError("the landmark pair array is empty")
-        for a, b in pairs:
-            source.check_vertex(a, "source landmark")
-            target.check_vertex(b, "target landmark")
+        pairs = _given_pairs(source, target, landmarks)
         hyps.append(("given", pairs))
         source_landmarks = pairs[:, 0]
 
@@ -1123,6 +1152,88 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
                    alternatives=alternatives, score=rev.score, direction="reverse", reverse=check, timings=timings)
 
 
+def _given_pairs(source: Shape, target: Shape, landmarks) -> np.ndarray:
+    """User-given landmark pairs as a checked (p, 2) int64 array (source vertex, target vertex)."""
+    pairs = np.asarray(landmarks, dtype=np.int64).reshape(-1, 2)
+    if len(pairs) == 0:
+        raise InvalidArgumentError("the landmark pair array is empty")
+    for a, b in pairs:
+        source.check_vertex(a, "source landmark")
+        target.check_vertex(b, "target landmark")
+    return pairs
+
+
+def coarse_copy(shape: Shape, config: PipelineConfig | None = None) -> Shape:
+    """The decimated copy of ``shape`` the pipeline chooses its map on (``coarse_vertices``).
+
+    Kept on the shape, so a shape matched to several others is decimated (and its
+    eigenbasis and landmarks on the copy computed) once. Returns ``shape`` itself where it
+    has at most ``coarse_factor * coarse_vertices`` vertices, where ``coarse_vertices`` is
+    None, or where the decimation fails.
+    """
+    cfg = config or PipelineConfig()
+    n = cfg.coarse_vertices
+    if n is None or shape.n_vertices <= cfg.coarse_factor * n:
+        return shape
+
+    def decimated():
+        from .meshops import decimate
+
+        try:
+            from .meshops import boundary_edges
+
+            # aggressiveness 3 and closed holes: no holes the full mesh does not have (see decimate)
+            closed = len(boundary_edges(shape.faces)) == 0
+            v, f = decimate(shape.vertices, shape.faces, n, aggressiveness=3, close_holes=closed)
+            return Shape(v, f, name=f"{shape.name} (decimated to {len(v)} vertices)")
+        except Exception:  # noqa: BLE001 - any decimator failure: work on the mesh as given
+            return shape
+
+    return shape.memo("coarse_copy", n, decimated)
+
+
+def lift_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map) -> np.ndarray:
+    """A map between decimated copies as a map between the full meshes, by nearest vertices (3D).
+
+    Each source vertex takes the image of its nearest ``coarse_source`` vertex, snapped to the
+    nearest ``target`` vertex. A copy that is the shape itself is passed through.
+
+    Returns
+    -------
+    (n_source,) int64
+    """
+    near = coarse_source.nearest_vertex(source.vertices) if coarse_source is not source else np.arange(source.n_vertices)
+    image = np.asarray(coarse_map, dtype=np.int64)[near]
+    return target.nearest_vertex(coarse_target.vertices[image]) if coarse_target is not target else image
+
+
+def _fine_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map,
+              method: str, seed: int, cfg: PipelineConfig):
+    """A map between the decimated copies carried to the full meshes and refined there.
+
+    Each source vertex takes the image of its nearest coarse vertex, snapped to the nearest
+    target vertex; that map's functional map on ``fine_k0`` eigenfunctions goes through
+    ZoomOut to ``k_polish`` (``k_final`` without it) in steps of ``fine_step``, sampled like
+    the refinement (:func:`_zoomout_to`).
+
+    Returns
+    -------
+    C : (k, k) float64, target functions -> source functions
+    point_map : (n_source,) int64
+    """
+    from .spectral.convert import fmap_from_pointmap
+
+    p2p = lift_map(source, target, coarse_source, coarse_target, coarse_map)
+    k = min(cfg.k_polish or cfg.k_final, source.n_vertices - 1, target.n_vertices - 1)
+    k0 = min(cfg.fine_k0, k)
+    _, es = source.eigenbasis(k)
+    _, et = target.eigenbasis(k)
+    mass = np.asarray(source.laplacian[1].diagonal()).ravel()
+    C0 = fmap_from_pointmap(p2p, et[:, :k0], es[:, :k0], mass)
+    return _zoomout_to(source, target, C0, et, es, mass, k, seed, replace(cfg, zoomout_step=cfg.fine_step),
+                       sampled=cfg.sampled_refine or method == "fast_zoomout")
+
+
 def correspond(
     source: Shape,
     target: Shape,
@@ -1152,13 +1263,42 @@ def correspond(
     Returns
     -------
     Correspondence
+        For the ZoomOut methods on meshes larger than ``coarse_factor * coarse_vertices``,
+        the map is chosen on decimated copies and refined on the full meshes
+        (``Correspondence.resolution``).
     """
     cfg = config or PipelineConfig()
     if method not in METHODS:
         raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     timer = _Timer()
+    if method in REVERSIBLE and cfg.coarse_vertices is not None:
+        with timer("decimate"):
+            cs, ct = coarse_copy(source, cfg), coarse_copy(target, cfg)
+        if cs is not source or ct is not target:
+            given = landmarks
+            if not isinstance(landmarks, str):  # the user's pairs, moved to the nearest coarse vertices
+                pairs = _given_pairs(source, target, landmarks)
+                given = np.stack([cs.nearest_vertex(source.vertices[pairs[:, 0]]),
+                                  ct.nearest_vertex(target.vertices[pairs[:, 1]])], axis=1)
+            corr = _correspond(cs, ct, method, given, seed, cfg, timer)
+            with timer("fine"):
+                C, point_map = _fine_map(source, target, cs, ct, corr.point_map, method, seed, cfg)
+                point_map = np.asarray(point_map, dtype=np.int64)
+                if len(corr.landmark_pairs):
+                    src = source.nearest_vertex(cs.vertices[corr.landmark_pairs[:, 0]])
+                    lp = np.stack([src, point_map[src]], axis=1)
+                else:
+                    lp = np.zeros((0, 2), np.int64)
+            return replace(corr, point_map=point_map, fmap=C, landmark_pairs=lp, timings=dict(timer.t),
+                           resolution=(cs.n_vertices, ct.n_vertices))
+    return _correspond(source, target, method, landmarks, seed, cfg, timer)
+
+
+def _correspond(source: Shape, target: Shape, method: str, landmarks, seed: int, cfg: PipelineConfig,
+                timer) -> Correspondence:
+    """Steps 1-7 of :func:`correspond` on the shapes as given."""
     sel = select_hypothesis(source, target, landmarks, seed, cfg, timer)
     corr = refine_map(source, target, sel, method, seed, cfg, timer)
     if cfg.reverse_check and isinstance(landmarks, str) and landmarks == "auto" and method in REVERSIBLE:
         corr = reverse_check(source, target, sel, corr, method, seed, cfg, timer=timer)
-    return corr
+    return replace(corr, timings=dict(timer.t))
