@@ -228,11 +228,13 @@ class PipelineConfig:
     decimated copies, and the chosen map is carried to the full meshes (nearest vertices) and
     refined there: its functional map on ``fine_k0`` eigenfunctions, then ZoomOut to
     ``k_polish`` (``k_final`` without it) in steps of ``fine_step`` (:func:`_fine_map`). Full
-    lists at 1500 (``benchmarks/results/*.coarse.jsonl``): FAUST_r 1.75 (median 1.50; one map turned round, tr_reg_024 -> tr_reg_043, 49.2; 1.59 /
-    1.50 at full resolution), TOSCA_r 3.47 (median 1.90; 2.87 / 1.88): better than full resolution
-    on some hard pairs (dog3 -> dog6 9.4 -> 1.4, centaur2 -> centaur3 9.3 -> 2.0), worse on more
-    (david1 -> david6 2.3 -> 20.0, dog5 -> dog8 2.0 -> 17.9): the maps without landmarks are worse
-    on the copies (TOSCA_r 5.50 -> 7.50), so the copies are an option for speed, not the default. A first run with the
+    lists at 1500 (``benchmarks/results/*.coarse.jsonl``): FAUST_r 1.75 (median 1.50; one map
+    turned round, tr_reg_024 -> tr_reg_043, 49.2; 1.59 / 1.50 at full resolution), TOSCA_r 3.47
+    (median 1.90; 2.87 / 1.88): better than full resolution on some hard pairs (dog3 -> dog6
+    9.4 -> 1.4, centaur2 -> centaur3 9.3 -> 2.0), worse on more (david1 -> david6 2.3 -> 20.0,
+    dog5 -> dog8 2.0 -> 17.9): the maps without landmarks are worse on the copies (TOSCA_r 5.50
+    -> 7.50), so the copies are an option for speed (~2.5x, ``benchmarks/correspondence_speed.py``),
+    not the default. A first run with the
     decimator at its default aggressiveness left holes (Euler characteristic -2 on FAUST_r
     shapes) and turned tr_reg_033 -> tr_reg_038 wrong (1.79 -> 24.28); with aggressiveness 3 but
     the holes left open (34 of 76 TOSCA_r copies), the pairs with such a shape came out at 2.81
@@ -1177,11 +1179,9 @@ def coarse_copy(shape: Shape, config: PipelineConfig | None = None) -> Shape:
         return shape
 
     def decimated():
-        from .meshops import decimate
+        from .meshops import boundary_edges, decimate
 
         try:
-            from .meshops import boundary_edges
-
             # aggressiveness 3 and closed holes: no holes the full mesh does not have (see decimate)
             closed = len(boundary_edges(shape.faces)) == 0
             v, f = decimate(shape.vertices, shape.faces, n, aggressiveness=3, close_holes=closed)
