@@ -94,10 +94,7 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
     multires = (ca is not sa or cb is not sb) and any(r in REVERSIBLE for r in refines)
     if multires and any(r not in REVERSIBLE for r in refines):
         raise SystemExit("with coarse_vertices, run the ZoomOut and the other refinements separately (--refines)")
-    if multires:
-        sa_run, sb_run = ca, cb
-    else:
-        sa_run, sb_run = sa, sb
+    sa_run, sb_run = (ca, cb) if multires else (sa, sb)  # the shapes the pipeline runs on
 
     def fine(p2p, refine):
         """A map between the shapes the pipeline ran on, on the full meshes (refined for the final maps)."""

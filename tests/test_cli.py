@@ -149,7 +149,8 @@ def test_match_no_repair_and_one_way_skip_their_steps():
     assert res["direction"] == "forward" and "reverse" not in res["timings"]
 
 
-def test_match_fast_uses_the_fast_settings(monkeypatch):
+def _match_seeing_config(monkeypatch, *options):
+    """``ilc match`` on the shipped pair with ``options``: (result, configs handed to correspond)."""
     import ilc.pipeline as pipeline
 
     seen = []
@@ -161,7 +162,13 @@ def test_match_fast_uses_the_fast_settings(monkeypatch):
 
     monkeypatch.setattr(pipeline, "correspond", spy)
     src, tgt = _example_paths()
-    r = runner.invoke(app, ["match", str(src), str(tgt), "--fast", "--no-repair", "--json"])
+    return runner.invoke(app, ["match", str(src), str(tgt), *options]), seen
+
+
+def test_match_fast_uses_the_fast_settings(monkeypatch):
+    import ilc.pipeline as pipeline
+
+    r, seen = _match_seeing_config(monkeypatch, "--fast", "--no-repair", "--json")
     assert r.exit_code == 0, r.output
     assert len(json.loads(r.stdout)["landmark_pairs"]) > 0
     cfg = seen[0]
@@ -172,16 +179,7 @@ def test_match_fast_uses_the_fast_settings(monkeypatch):
 def test_match_coarse_chooses_on_decimated_copies(monkeypatch):
     import ilc.pipeline as pipeline
 
-    seen = []
-    real = pipeline.correspond
-
-    def spy(*args, config=None, **kw):
-        seen.append(config)
-        return real(*args, config=config, **kw)
-
-    monkeypatch.setattr(pipeline, "correspond", spy)
-    src, tgt = _example_paths()
-    r = runner.invoke(app, ["match", str(src), str(tgt), "--coarse", "--one-way", "--no-repair", "--json"])
+    r, seen = _match_seeing_config(monkeypatch, "--coarse", "--one-way", "--no-repair", "--json")
     assert r.exit_code == 0, r.output
     res = json.loads(r.stdout)
     assert seen[0].coarse_vertices == pipeline.COARSE_VERTICES
