@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -461,17 +463,15 @@ def test_reversed_map_inverts_a_map(example, tmp_path_factory):
 
 
 def test_reverse_check_keeps_the_lower_scoring_direction(example, auto, forward, tmp_path_factory):
-    """Both directions are scored, each in its own energy; the reverse map is kept only where it
-    scores lower in both, by the margin in their product, and otherwise the forward map is
-    returned untouched."""
+    """The reverse map, turned round, is kept only where it scores lower than the forward map in
+    the reverse check's energy, by the margin; otherwise the forward map is returned untouched."""
 
     col, a, b = example
     check = auto.reverse
-    assert "reverse" in auto.timings and set(check) >= {"kept", "hypothesis", "forward_ratio", "reverse_ratio"}
-    ratios, cfg = (check["forward_ratio"], check["reverse_ratio"]), PipelineConfig()
-    wins = max(ratios) < 1 and ratios[0] * ratios[1] < 1 - cfg.reverse_margin
-    guard = check["distortion_ratio"] <= cfg.reverse_guard[0] or ratios[0] * ratios[1] < cfg.reverse_guard[1]
-    assert check["kept"] == (wins and guard) and (wins or np.isnan(check["distortion_ratio"]))
+    assert "reverse" in auto.timings and set(check) >= {"kept", "hypothesis", "forward_ratio", "arbiter_ratio"}
+    cfg = PipelineConfig()
+    assert check["kept"] == (check["arbiter_ratio"] < 1 - cfg.reverse_margin)
+    assert np.isnan(check["reverse_ratio"]) and np.isnan(check["distortion_ratio"])  # the previous rule's
     assert (auto.direction == "reverse") == check["kept"] and 0 <= check["disagreement"] <= 1
     assert forward.direction == "forward" and forward.reverse is None and "reverse" not in forward.timings
     if check["kept"]:
@@ -483,18 +483,25 @@ def test_reverse_check_keeps_the_lower_scoring_direction(example, auto, forward,
     assert _map_error(col, auto.point_map, d) <= _map_error(col, forward.point_map, d) + 0.1
 
 
-@pytest.mark.parametrize("pair", [("david11", "david6"), ("victoria1", "victoria21")])
-def test_reverse_direction_fixes_a_pair_the_forward_one_gets_wrong(tosca, pair, tmp_path_factory):
+@pytest.mark.parametrize("pair, rule", [(("david11", "david6"), "arbiter"), (("victoria1", "victoria21"), "ratios")])
+def test_reverse_direction_fixes_a_pair_the_forward_one_gets_wrong(tosca, pair, rule, tmp_path_factory):
     """Pairs where the forward pipeline keeps a wrong map (15.2 / 50.9: a limb exchanged, the
     crouching target half mirrored), while the pipeline run target -> source finds the right
-    one, and it scores lower in both directions' energies (2.0 / 4.2; scratch measurement
-    before benchmarks/results/TOSCA_r.auto.jsonl)."""
+    one (2.0 / 4.2). The default rule keeps it because it scores lower in the forward
+    direction's product energy (``reverse_weights``; arbiter ratio 0.74 on david11 -> david6);
+    the previous rule (``reverse_weights=None``, run on the other pair) because it scores lower
+    in both directions' energies."""
 
     a, b = tosca.shape(pair[0]), tosca.shape(pair[1])
     gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt13"))
     error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence(pair[0]), gt)  # noqa: E731
-    corr = correspond(a, b)
+    cfg = PipelineConfig() if rule == "arbiter" else PipelineConfig(reverse_weights=None)
+    corr = correspond(a, b, config=cfg)
     assert corr.direction == "reverse" and corr.hypothesis.startswith("reverse: ") and corr.reverse["kept"]
-    assert corr.reverse["forward_ratio"] < 1 and corr.reverse["reverse_ratio"] < 1
+    if rule == "arbiter":
+        assert corr.reverse["arbiter_ratio"] < 1 - cfg.reverse_margin and np.isnan(corr.reverse["reverse_ratio"])
+    else:
+        assert corr.reverse["forward_ratio"] < 1 and corr.reverse["reverse_ratio"] < 1
+        assert np.isnan(corr.reverse["arbiter_ratio"])
     assert error(corr) < 6.0
-    assert error(correspond(a, b, config=PipelineConfig(reverse_check=False))) > 10.0
+    assert error(correspond(a, b, config=replace(cfg, reverse_check=False))) > 10.0

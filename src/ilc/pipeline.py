@@ -37,9 +37,9 @@ The steps, each timed in ``Correspondence.timings``:
    map, with a confidence (agreement with a detected target landmark).
 7. With ``landmarks="auto"`` and the ZoomOut methods, the reverse check
    (:func:`reverse_check`): steps 1-6 run target -> source too, that map is turned round,
-   and it replaces the forward map where it scores lower in both directions' energies and
-   keeps distances (the two directions find and match landmarks with the roles exchanged,
-   and fail on different pairs).
+   and it replaces the forward map where it scores lower in the reverse check's product
+   energy (``PipelineConfig.reverse_weights``; the two directions find and match landmarks
+   with the roles exchanged, and fail on different pairs).
 8. Optionally (``PipelineConfig.coarse_vertices``, ``ilc match --coarse``), for the ZoomOut
    methods steps 1-7 run on decimated copies of the two shapes and the chosen map is then
    carried to the full meshes and refined there by ZoomOut (:func:`_fine_map`): faster.
@@ -67,6 +67,8 @@ ENERGY_KEYS = ("energy", "distortion", "flipped", "uncovered", "descriptor", "cu
 
 
 PRODUCT_WEIGHTS = {"distortion": 0.5, "flipped": 1.0, "uncovered": 2.0, "descriptor": 0.25, "curvature": 1.0}
+#: exponents of the reverse check's product energy (``PipelineConfig.reverse_weights``)
+REVERSE_WEIGHTS = {"distortion": 1.0, "flipped": 0.5, "uncovered": 1.0, "curvature": 0.5}
 
 
 @dataclass
@@ -296,6 +298,7 @@ class PipelineConfig:
     reverse_check: bool = True
     reverse_margin: float = 0.05
     reverse_guard: tuple | None = (1.2, 0.5)
+    reverse_weights: dict | None = field(default_factory=lambda: dict(REVERSE_WEIGHTS))
     coarse_vertices: int | None = None
     coarse_factor: float = 1.5
     fine_k0: int = 50
@@ -363,12 +366,12 @@ class Correspondence:
         disagreement on target vertices).
     reverse : dict or None
         The reverse check (:func:`reverse_check`; None where it did not run): ``kept``, the
-        reverse run's ``hypothesis``, ``forward_ratio`` and ``reverse_ratio`` (energy of the
-        reverse map over the forward map's, in the forward and in the reverse direction; the
-        reverse map is kept where both are < 1 and their product < 1 - ``reverse_margin``, and
-        it passes ``reverse_guard``), ``distortion_ratio`` (its guard distortion over the
-        forward map's; NaN where the energies already kept the forward map) and
-        ``disagreement`` between the two maps (as in ``alternatives``).
+        reverse run's ``hypothesis``, ``arbiter_ratio`` (the turned reverse map's
+        ``reverse_weights`` energy over the forward map's; kept where < 1 -
+        ``reverse_margin``), ``forward_ratio`` (the same in the selection's energy, for the
+        record), ``disagreement`` between the two maps (as in ``alternatives``); and, with
+        ``reverse_weights=None`` (the previous rule, see :func:`reverse_check`),
+        ``reverse_ratio`` and ``distortion_ratio`` (NaN otherwise, ``arbiter_ratio`` NaN then).
     resolution : tuple of int or None
         (source vertices, target vertices) of the decimated copies that steps 1-7 ran on
         (``PipelineConfig.coarse_vertices``); then ``hypotheses``, ``energy``, ``score``,
@@ -809,6 +812,15 @@ def _guard_distortion(source: Shape, target: Shape, point_map, cfg: PipelineConf
     return probe.distortion(target, point_map)
 
 
+def _arbiter_energy(source: Shape, target: Shape, point_map, probe, selection, cfg: PipelineConfig) -> float:
+    """The reverse check's energy of a source -> target map: the product of its terms with
+    exponents ``cfg.reverse_weights`` (curvature residual from the selection's descriptors)."""
+    from .verify import map_energy
+
+    return map_energy(source, target, point_map, probe, cfg.reverse_weights, None, selection.descriptors[1],
+                      cfg.coverage_radius, "product")["energy"]
+
+
 def _distortion_veto(source, target, done, best, cfg: PipelineConfig):
     """A refined contender that keeps distances clearly better than the kept map replaces it.
 
@@ -1090,16 +1102,24 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
                   reverse_selection: Selection | None = None, timer=None) -> Correspondence:
     """Step 7 (``reverse_check``): the map computed target -> source, turned round, against ``corr``.
 
-    Each direction's final map is turned round (:func:`reversed_map`, at the size of the
-    reverse map's functional map) and scored against the other's own map, each in its own
-    direction's energy: ``forward_ratio = E_st(reverse map turned) / E_st(forward map)`` and
-    ``reverse_ratio = E_ts(reverse map) / E_ts(forward map turned)``. The reverse map is kept
-    where both are below 1 and their product below ``1 - reverse_margin``, and it passes
-    ``reverse_guard`` (distortion on probe points). Turning a map round
-    through its functional map lowers its energy a little by itself (it scored lower in 43 of
-    the first 59 TOSCA_r pairs when compared in the forward energy alone, often on the same
-    map); in the two comparisons the turned map is once the contender and once the incumbent,
-    so that advantage cannot win both.
+    The reverse run's final map is turned round (:func:`reversed_map`, at the size of its
+    functional map) and both maps are scored in the forward direction by the product
+    ``prod_t (term_t + 1e-3) ** reverse_weights[t]`` (:func:`_arbiter_energy`; the default
+    weights distortion 1, flipped 0.5, uncovered 1, curvature 0.5); the reverse map is kept
+    where ``arbiter_ratio`` (its energy over the forward map's) is below ``1 - reverse_margin``.
+    This product leaves out the WKS residual and weights curvature and turned triangles less
+    than the selection's energies do: those tell a map from its mirror or the body turned
+    round, which the selection already settled in each direction, while the two final maps
+    differ mostly in how well each part is placed, which distortion and coverage see
+    (``benchmarks/reverse_rule.py``).
+
+    ``reverse_weights=None`` restores the previous rule: ``forward_ratio = E_st(reverse map
+    turned) / E_st(forward map)`` and ``reverse_ratio = E_ts(reverse map) / E_ts(forward map
+    turned)``, each direction's own energy; the reverse map kept where both are below 1, their
+    product below ``1 - reverse_margin``, and it passes ``reverse_guard`` (distortion on probe
+    points). There the turned map is once the contender and once the incumbent, because
+    turning a map round lowers its energy a little by itself (it scored lower in 43 of the
+    first 59 TOSCA_r pairs in the forward selection energy alone, often on the same map).
 
     Parameters
     ----------
@@ -1122,25 +1142,34 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
         rev = refine_map(target, source, sel_r, method, seed, cfg)
         k = rev.fmap.shape[0]
         C, p2p = reversed_map(source, target, rev.point_map, k)
-        _, p2p_ts = reversed_map(target, source, corr.point_map, k)
         cfg_f = replace(cfg, energy_form=corr.energy_form)
         cfg_r = replace(cfg, energy_form=rev.energy_form)
+        if cfg.reverse_weights is None:
+            _, p2p_ts = reversed_map(target, source, corr.point_map, k)
         probe_f = _selection_probe(source, selection, cfg)
-        probe_r = _selection_probe(target, sel_r, cfg)
         energy = _energy(source, target, p2p, probe_f, selection.descriptors, cfg_f)
-        energy_ts = _energy(target, source, p2p_ts, probe_r, sel_r.descriptors, cfg_r)
         forward_ratio = energy["energy"] / corr.energy["energy"]
-        reverse_ratio = rev.energy["energy"] / energy_ts["energy"]
-        product = forward_ratio * reverse_ratio
-        take = forward_ratio < 1 and reverse_ratio < 1 and product < 1 - cfg.reverse_margin
-        distortion_ratio = (_guard_distortion(source, target, p2p, cfg) / _guard_distortion(source, target, corr.point_map, cfg)
-                            if take or cfg.reverse_guard is None else float("nan"))
-        if take and cfg.reverse_guard is not None:
-            # the energy prefers a limb mirrored now and then (the veto's case): a reverse map
-            # that stretches distances must win the energy by far
-            take = distortion_ratio <= cfg.reverse_guard[0] or product < cfg.reverse_guard[1]
+        nan = float("nan")
+        reverse_ratio = arbiter_ratio = distortion_ratio = nan
+        if cfg.reverse_weights is not None:
+            arbiter_ratio = (_arbiter_energy(source, target, p2p, probe_f, selection, cfg)
+                             / _arbiter_energy(source, target, corr.point_map, probe_f, selection, cfg))
+            take = arbiter_ratio < 1 - cfg.reverse_margin
+        else:
+            probe_r = _selection_probe(target, sel_r, cfg)
+            energy_ts = _energy(target, source, p2p_ts, probe_r, sel_r.descriptors, cfg_r)
+            reverse_ratio = rev.energy["energy"] / energy_ts["energy"]
+            product = forward_ratio * reverse_ratio
+            take = forward_ratio < 1 and reverse_ratio < 1 and product < 1 - cfg.reverse_margin
+            distortion_ratio = (_guard_distortion(source, target, p2p, cfg) / _guard_distortion(source, target, corr.point_map, cfg)
+                                if take or cfg.reverse_guard is None else nan)
+            if take and cfg.reverse_guard is not None:
+                # the energy prefers a limb mirrored now and then (the veto's case): a reverse map
+                # that stretches distances must win the energy by far
+                take = distortion_ratio <= cfg.reverse_guard[0] or product < cfg.reverse_guard[1]
         check = {"kept": bool(take), "hypothesis": rev.hypothesis, "forward_ratio": float(forward_ratio),
-                 "reverse_ratio": float(reverse_ratio), "distortion_ratio": float(distortion_ratio),
+                 "reverse_ratio": float(reverse_ratio), "arbiter_ratio": float(arbiter_ratio),
+                 "distortion_ratio": float(distortion_ratio),
                  "disagreement": _disagreement(source, target, p2p, corr.point_map, seed, 0.05)}
         if take:
             point_map = np.asarray(p2p, dtype=np.int64)
