@@ -8,7 +8,9 @@ their ground-truth errors. The report says what each rule would have kept: the f
 always, the oracle (the lower error of the two), the configured product
 (``PipelineConfig.reverse_weights``, ``reverse_margin``), and a grid of exponents, with the
 grid's choice made on all but one shape class and scored on that class (leave one class
-out), so that a rule fitted to a few bad pairs shows as such. ``--baseline`` files
+out), so that a rule fitted to a few bad pairs shows as such. The rules here are the
+products alone: the pipeline also requires the reverse map not to score higher in the
+forward selection energy (``forward_ratio`` < 1), which these records do not hold. ``--baseline`` files
 (``benchmarks/correspondence.py`` records) add the error of the pipeline that made them.
 
 Usage::
@@ -102,7 +104,12 @@ def report(paths, baseline_paths=()):
     line("oracle (lower error of the two)", [min(r["forward"]["error"], r["reverse"]["error"]) for r in rows], ref)
     w0 = dict(cfg.reverse_weights or {})
     print(f"  configured: reverse_weights {w0}, reverse_margin {cfg.reverse_margin}")
-    line("configured rule", [_kept(r, w0, cfg.reverse_margin)["error"] for r in rows], ref)
+    kept = [_kept(r, w0, cfg.reverse_margin)["error"] for r in rows]
+    line("configured rule", kept, ref)
+    if ref is not None:
+        for r, e, b in zip(rows, kept, ref):
+            if abs(e - b) > 0.5:
+                print(f"    {r['pair'][0]} -> {r['pair'][1]}: {b:.2f} -> {e:.2f}")
     combos = [dict(zip(TERMS, ws)) for ws in itertools.product(GRID, repeat=len(TERMS)) if any(ws)]
     err = np.array([[_kept(r, w, cfg.reverse_margin)["error"] for r in rows] for w in combos])
     best = np.argsort(err.sum(1))[:5]

@@ -470,7 +470,7 @@ def test_reverse_check_keeps_the_lower_scoring_direction(example, auto, forward,
     check = auto.reverse
     assert "reverse" in auto.timings and set(check) >= {"kept", "hypothesis", "forward_ratio", "arbiter_ratio"}
     cfg = PipelineConfig()
-    assert check["kept"] == (check["arbiter_ratio"] < 1 - cfg.reverse_margin)
+    assert check["kept"] == (check["arbiter_ratio"] < 1 - cfg.reverse_margin and check["forward_ratio"] < 1)
     assert np.isnan(check["reverse_ratio"]) and np.isnan(check["distortion_ratio"])  # the previous rule's
     assert (auto.direction == "reverse") == check["kept"] and 0 <= check["disagreement"] <= 1
     assert forward.direction == "forward" and forward.reverse is None and "reverse" not in forward.timings
@@ -499,7 +499,8 @@ def test_reverse_direction_fixes_a_pair_the_forward_one_gets_wrong(tosca, pair, 
     corr = correspond(a, b, config=cfg)
     assert corr.direction == "reverse" and corr.hypothesis.startswith("reverse: ") and corr.reverse["kept"]
     if rule == "arbiter":
-        assert corr.reverse["arbiter_ratio"] < 1 - cfg.reverse_margin and np.isnan(corr.reverse["reverse_ratio"])
+        assert corr.reverse["arbiter_ratio"] < 1 - cfg.reverse_margin and corr.reverse["forward_ratio"] < 1
+        assert np.isnan(corr.reverse["reverse_ratio"])
     else:
         assert corr.reverse["forward_ratio"] < 1 and corr.reverse["reverse_ratio"] < 1
         assert np.isnan(corr.reverse["arbiter_ratio"])
