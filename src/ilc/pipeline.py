@@ -201,7 +201,8 @@ class PipelineConfig:
     ``reverse_check``: with ``landmarks="auto"`` and the ZoomOut methods the pipeline also
     runs target -> source (its own landmarks, matching, verification, refinement and polish),
     turns that map round (:func:`reversed_map`) and keeps it where it scores lower by
-    ``reverse_margin`` in the reverse check's energy (``reverse_weights``; :func:`reverse_check`).
+    ``reverse_margin`` in the reverse check's energy (``reverse_weights``) and not higher in the
+    selection's energy (:func:`reverse_check`).
     The two directions detect and match landmarks with the roles exchanged, so they fail on
     different pairs. The previous rule (``reverse_weights=None``: lower in both directions'
     selection energies, by the margin in their product): on 48 TOSCA_r pairs (the 29 with error > 5 and 19 others, scratch) the
@@ -238,7 +239,8 @@ class PipelineConfig:
     tr_reg_032), hence also ``forward_ratio`` < 1. With both (``benchmarks/results/
     *.auto_arbiter.jsonl`` with ``*.auto_arbiter_guarded.jsonl`` over it): FAUST_r 1.59 -> 1.58,
     TOSCA_r 2.87 -> 2.82, reverse map kept in 160 / 123 pairs (72 / 61 before), 1 / 3 maps better
-    by > 0.5, none worse.
+    by > 0.5, none worse (victoria10 -> victoria21 stays at 32.9: its reverse map has 1.02 x
+    the selection energy).
     ``coarse_vertices`` (``ilc match --coarse``; None, the default: every step at full
     resolution): for the ZoomOut methods, a shape with more than ``coarse_factor`` x this many
     vertices is decimated to about this many (:func:`coarse_copy`: quadric decimation at
@@ -383,9 +385,9 @@ class Correspondence:
     reverse : dict or None
         The reverse check (:func:`reverse_check`; None where it did not run): ``kept``, the
         reverse run's ``hypothesis``, ``arbiter_ratio`` (the turned reverse map's
-        ``reverse_weights`` energy over the forward map's; kept where < 1 -
-        ``reverse_margin``), ``forward_ratio`` (the same in the selection's energy, for the
-        record), ``disagreement`` between the two maps (as in ``alternatives``); and, with
+        ``reverse_weights`` energy over the forward map's) and ``forward_ratio`` (the same in
+        the selection's energy; kept where the first is < 1 - ``reverse_margin`` and the second
+        < 1), ``disagreement`` between the two maps (as in ``alternatives``); and, with
         ``reverse_weights=None`` (the previous rule, see :func:`reverse_check`),
         ``reverse_ratio`` and ``distortion_ratio`` (NaN otherwise, ``arbiter_ratio`` NaN then).
     resolution : tuple of int or None
