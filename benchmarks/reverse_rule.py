@@ -117,11 +117,14 @@ def report(paths, baseline_paths=()):
     for i in best:
         print(f"    {combos[i]}: {err[i].sum():.1f}")
     classes = np.array([_shape_class(r["pair"][0]) for r in rows])
+    if len(set(classes)) < 2:
+        print("  one shape class: no leave-one-class-out check")
+        return
     held = np.zeros(n)
     print("  leave one class out (the grid's best on the other classes, scored on this one):")
     for c in sorted(set(classes)):
         test = classes == c
-        i = int(np.argmin(err[:, ~test].sum(1))) if (~test).any() else int(np.argmin(err.sum(1)))
+        i = int(np.argmin(err[:, ~test].sum(1)))
         held[test] = err[i, test]
         print(f"    {c:<10}{test.sum():4d} pairs  {held[test].sum():7.1f}  with {combos[i]}")
     line("leave one class out, all classes", held, ref)
