@@ -37,7 +37,6 @@ import numpy as np  # noqa: E402
 
 TERMS = ("distortion", "flipped", "uncovered", "descriptor", "curvature")
 GRID = (0.0, 0.5, 1.0, 2.0)
-EPS = 1e-3  # as ilc.verify.ENERGY_EPS
 
 
 def measure(col, a, b, cfg) -> dict:
@@ -61,12 +60,11 @@ def measure(col, a, b, cfg) -> dict:
     return out
 
 
-def _log_energy(m: dict, w: dict) -> float:
-    return sum(x * np.log(m[t] + EPS) for t, x in w.items() if x > 0)
-
-
 def _kept(r: dict, w: dict, margin: float) -> dict:
-    take = _log_energy(r["reverse"], w) < _log_energy(r["forward"], w) + np.log(1 - margin)
+    """The map the reverse check keeps with product exponents ``w`` (the product alone)."""
+    from ilc.verify import combine_energy
+
+    take = combine_energy(r["reverse"], w, "product") < (1 - margin) * combine_energy(r["forward"], w, "product")
     return r["reverse"] if take else r["forward"]
 
 

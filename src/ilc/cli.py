@@ -189,7 +189,7 @@ def match(
     coarse: bool = typer.Option(
         False, "--coarse", help="Choose the map on copies decimated to ~1500 vertices, then refine it on the "
         "full meshes (ZoomOut methods): ~2.5x faster than the default, less accurate on the benchmarks "
-        "(FAUST_r 1.75 / TOSCA_r 3.47 against 1.59 / 2.87).",
+        "(FAUST_r 1.75 / TOSCA_r 3.47, measured with the previous reverse check, whose default gave 1.59 / 2.87).",
     ),
     energy: str = typer.Option(
         "auto", "--energy",

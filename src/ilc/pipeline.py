@@ -1162,9 +1162,6 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
         k = rev.fmap.shape[0]
         C, p2p = reversed_map(source, target, rev.point_map, k)
         cfg_f = replace(cfg, energy_form=corr.energy_form)
-        cfg_r = replace(cfg, energy_form=rev.energy_form)
-        if cfg.reverse_weights is None:
-            _, p2p_ts = reversed_map(target, source, corr.point_map, k)
         probe_f = _selection_probe(source, selection, cfg)
         energy = _energy(source, target, p2p, probe_f, selection.descriptors, cfg_f)
         forward_ratio = energy["energy"] / corr.energy["energy"]
@@ -1178,7 +1175,9 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
             # curvature term of that energy sees
             take = arbiter_ratio < 1 - cfg.reverse_margin and forward_ratio < 1
         else:
+            _, p2p_ts = reversed_map(target, source, corr.point_map, k)
             probe_r = _selection_probe(target, sel_r, cfg)
+            cfg_r = replace(cfg, energy_form=rev.energy_form)
             energy_ts = _energy(target, source, p2p_ts, probe_r, sel_r.descriptors, cfg_r)
             reverse_ratio = rev.energy["energy"] / energy_ts["energy"]
             product = forward_ratio * reverse_ratio
