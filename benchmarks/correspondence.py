@@ -162,9 +162,11 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
                               forward_hypothesis=forward.hypothesis,
                               forward_error=100 * map_error(fine(forward.point_map, refine), vts_a, gt))
                 ex["repairs"] = list(corr.repairs)
-                ex["final_energy"] = {k: float(v) for k, v in corr.energy.items()}
                 ex["final_score"] = corr.score
                 ex["alternatives"] = corr.alternatives
+            # every mode's final map: its ground-truth-free energy terms (same probe and
+            # descriptors in every mode, so maps of different modes can be compared)
+            ex["final_energy"] = {k: float(v) for k, v in corr.energy.items()}
             if mode == "auto" and refine == "zoomout" and len(corr.landmark_pairs):
                 ok05 = landmark_pair_correct(sa, sb, corr.landmark_pairs, vts_a, vts_b, 0.05)
                 ok10 = landmark_pair_correct(sa, sb, corr.landmark_pairs, vts_a, vts_b, 0.1)

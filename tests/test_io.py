@@ -88,3 +88,41 @@ def test_indices_roundtrip(tmp_path):
     (tmp_path / "bad.txt").write_text("1\nx\n")
     with pytest.raises(ShapeFileError, match="expected integers"):
         read_indices(tmp_path / "bad.txt")
+
+
+def test_plain_off_read_without_trimesh_matches_trimesh(tmp_path):
+    v, f = icosphere(2)
+    path = tmp_path / "plain.off"
+    write_mesh(path, v, f)
+    from ilc.io import _read_plain_off
+
+    fast = _read_plain_off(path)
+    assert fast is not None  # the numpy path took it
+    ref = trimesh.load(str(path), file_type="off", process=False)
+    np.testing.assert_array_equal(fast[0], np.asarray(ref.vertices))
+    np.testing.assert_array_equal(fast[1], np.asarray(ref.faces))
+
+
+@pytest.mark.parametrize(
+    "content",
+    [
+        "OFF\n# a comment\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",  # comment
+        "OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n",  # a quad
+        "COFF\n3 1 0\n0 0 0 1 1 1 1\n1 0 0 1 1 1 1\n0 1 0 1 1 1 1\n3 0 1 2\n",  # colours
+    ],
+)
+def test_other_off_files_go_to_trimesh(tmp_path, content):
+    from ilc.io import _read_plain_off
+
+    path = tmp_path / "other.off"
+    path.write_text(content)
+    assert _read_plain_off(path) is None
+    v, f = read_mesh(path)  # trimesh reads them
+    assert v.shape[1] == 3 and f.shape[1] == 3 and len(f) >= 1
+
+
+def test_plain_off_with_bad_index_is_refused(tmp_path):
+    path = tmp_path / "bad.off"
+    path.write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n")
+    with pytest.raises(ShapeFileError):
+        read_mesh(path)

@@ -506,3 +506,18 @@ def test_reverse_direction_fixes_a_pair_the_forward_one_gets_wrong(tosca, pair, 
         assert np.isnan(corr.reverse["arbiter_ratio"])
     assert error(corr) < 6.0
     assert error(correspond(a, b, config=replace(cfg, reverse_check=False))) > 10.0
+
+
+def test_refined_maps_of_a_product_pair_are_scored_with_the_refined_exponents():
+    """With ``refined_product_weights`` set, the product gate's pairs rank their refined maps by
+    them; a pair the sum verifies, or the option off (the default), keeps the selection's energy."""
+    from types import SimpleNamespace
+
+    from ilc.pipeline import PRODUCT_WEIGHTS, REVERSE_WEIGHTS, _refine_config
+
+    cfg = PipelineConfig(refined_product_weights=dict(REVERSE_WEIGHTS))
+    product = _refine_config(cfg, SimpleNamespace(energy_form="product"))
+    assert product.energy_form == "product" and product.product_weights == REVERSE_WEIGHTS
+    assert _refine_config(cfg, SimpleNamespace(energy_form="sum")) == cfg
+    off = _refine_config(PipelineConfig(), SimpleNamespace(energy_form="product"))
+    assert off.energy_form == "product" and off.product_weights == PRODUCT_WEIGHTS

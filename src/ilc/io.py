@@ -43,8 +43,6 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
         The file is missing, is a directory, has an unsupported extension,
         cannot be parsed, or holds no triangles (e.g. a point cloud).
     """
-    import trimesh
-
     path = Path(path)
     if not path.exists():
         raise ShapeFileError(f"file not found: {path}")
@@ -58,6 +56,12 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
         )
     if path.stat().st_size == 0:
         raise ShapeFileError(f"empty file: {path}")
+    if ext == ".off":
+        plain = _read_plain_off(path)
+        if plain is not None:
+            return plain
+    import trimesh
+
     try:
         kwargs = {"maintain_order": True} if ext == ".obj" else {}
         loaded = trimesh.load(str(path), file_type=ext[1:], process=(ext == ".stl"), **kwargs)
@@ -85,6 +89,34 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
             "a triangle mesh is expected"
         )
     return vertices, faces
+
+
+def _read_plain_off(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """A plain triangle OFF file (``OFF``, counts, xyz rows, ``3 a b c`` rows, no comments) read
+    with numpy; None for anything else, which trimesh then reads (or rejects with its reason).
+
+    Same arrays as trimesh's reader for such a file; it saves importing trimesh, ~0.3 s of the
+    ~0.5 s that reading two 5k-vertex meshes took in ``ilc match`` (single thread).
+    """
+    data = path.read_bytes()
+    if b"#" in data:
+        return None
+    tokens = data.split()
+    if len(tokens) < 4 or tokens[0] != b"OFF":
+        return None
+    try:
+        n_vertices, n_faces = int(tokens[1]), int(tokens[2])
+        end = 4 + 3 * n_vertices
+        if n_vertices <= 0 or n_faces <= 0 or len(tokens) != end + 4 * n_faces:
+            return None
+        vertices = np.array(tokens[4:end], dtype=np.float64).reshape(n_vertices, 3)
+        rows = np.array(tokens[end:], dtype=np.int64).reshape(n_faces, 4)
+    except ValueError:
+        return None
+    faces = rows[:, 1:]
+    if not np.all(rows[:, 0] == 3) or faces.min() < 0 or faces.max() >= n_vertices:
+        return None
+    return vertices, np.ascontiguousarray(faces)
 
 
 def write_mesh(path: str | os.PathLike, vertices: np.ndarray, faces: np.ndarray) -> None:

@@ -241,6 +241,16 @@ class PipelineConfig:
     TOSCA_r 2.87 -> 2.82, reverse map kept in 160 / 123 pairs (72 / 61 before), 1 / 3 maps better
     by > 0.5, none worse (victoria10 -> victoria21 stays at 32.9: its reverse map has 1.02 x
     the selection energy).
+    ``refined_product_weights``: where the product verifies a pair (the product gate), the
+    refined maps (recheck, repair, veto, polish, ``Correspondence.energy``) are scored in a
+    product with these exponents instead of ``product_weights``, which were chosen on the cheap
+    maps (e.g. the reverse check's exponents, ``REVERSE_WEIGHTS``, which weight distortion
+    more); the reverse check's ``forward_ratio`` stays in the selection's energy. None (the default):
+    ``product_weights`` throughout. Measured with ``REVERSE_WEIGHTS`` on every pair it can change
+    (a product-form selection in either direction, ``benchmarks/energy_forms.py``;
+    ``benchmarks/results/*.auto_refined_pairs.txt``, 98 TOSCA_r / 14 FAUST_r pairs, records
+    ``*.auto_refined.jsonl``): summed error 415.3 -> 415.9 / 25.0 -> 24.9, 1 map better by > 0.5
+    (cat3 -> cat6 7.61 -> 3.72), 1 worse (cat10 -> cat3 6.57 -> 10.93); no gain, so off.
     ``coarse_vertices`` (``ilc match --coarse``; None, the default: every step at full
     resolution): for the ZoomOut methods, a shape with more than ``coarse_factor`` x this many
     vertices is decimated to about this many (:func:`coarse_copy`: quadric decimation at
@@ -317,6 +327,7 @@ class PipelineConfig:
     reverse_margin: float = 0.05
     reverse_guard: tuple | None = (1.2, 0.5)
     reverse_weights: dict | None = field(default_factory=lambda: dict(REVERSE_WEIGHTS))
+    refined_product_weights: dict | None = None
     coarse_vertices: int | None = None
     coarse_factor: float = 1.5
     fine_k0: int = 50
@@ -954,15 +965,24 @@ def _polish(source: Shape, target: Shape, C, method: str, source_mass, seed: int
                        sampled=cfg.sampled_refine or method == "fast_zoomout")
 
 
+def _refine_config(cfg: PipelineConfig, selection: Selection) -> PipelineConfig:
+    """The configuration the refined maps of ``selection`` are scored in: its energy form (the
+    product gate may have switched the pair), and for a product-form pair the exponents
+    ``refined_product_weights`` where they are set."""
+    if selection.energy_form != cfg.energy_form:
+        cfg = replace(cfg, energy_form=selection.energy_form)
+    if cfg.energy_form == "product" and cfg.refined_product_weights is not None:
+        cfg = replace(cfg, product_weights=dict(cfg.refined_product_weights))
+    return cfg
+
+
 def refine_map(source: Shape, target: Shape, selection: Selection, method: str = "zoomout", seed: int = 0,
                config: PipelineConfig | None = None, timer=None) -> Correspondence:
     """Step 5-6: refine the selected map with ``method`` (repair, veto, polish) and report landmark pairs."""
     from .spectral.convert import pointmap_from_fmap
     from .spectral.refine import fast_zoomout, hkm_pointmap, icp_refine
 
-    cfg = config or PipelineConfig()
-    if selection.energy_form != cfg.energy_form:  # the product gate switched this pair
-        cfg = replace(cfg, energy_form=selection.energy_form)
+    cfg = _refine_config(config or PipelineConfig(), selection)
     timer = timer or _Timer()
     if method not in METHODS:
         raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
@@ -1161,10 +1181,15 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
         rev = refine_map(target, source, sel_r, method, seed, cfg)
         k = rev.fmap.shape[0]
         C, p2p = reversed_map(source, target, rev.point_map, k)
-        cfg_f = replace(cfg, energy_form=corr.energy_form)
+        cfg_f = _refine_config(cfg, selection)  # corr.energy's: the reverse map's is reported in it
         probe_f = _selection_probe(source, selection, cfg)
         energy = _energy(source, target, p2p, probe_f, selection.descriptors, cfg_f)
-        forward_ratio = energy["energy"] / corr.energy["energy"]
+        cfg_sel = replace(cfg, energy_form=selection.energy_form)
+        if cfg_sel == cfg_f:
+            forward_ratio = energy["energy"] / corr.energy["energy"]
+        else:  # refined_product_weights: forward_ratio stays in the selection's energy
+            forward_ratio = (_energy(source, target, p2p, probe_f, selection.descriptors, cfg_sel)["energy"]
+                             / _energy(source, target, corr.point_map, probe_f, selection.descriptors, cfg_sel)["energy"])
         nan = float("nan")
         reverse_ratio = arbiter_ratio = distortion_ratio = nan
         if cfg.reverse_weights is not None:
@@ -1177,7 +1202,7 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
         else:
             _, p2p_ts = reversed_map(target, source, corr.point_map, k)
             probe_r = _selection_probe(target, sel_r, cfg)
-            cfg_r = replace(cfg, energy_form=rev.energy_form)
+            cfg_r = _refine_config(cfg, sel_r)
             energy_ts = _energy(target, source, p2p_ts, probe_r, sel_r.descriptors, cfg_r)
             reverse_ratio = rev.energy["energy"] / energy_ts["energy"]
             product = forward_ratio * reverse_ratio
