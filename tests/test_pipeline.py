@@ -13,6 +13,13 @@ from ilc.pipeline import PipelineConfig, correspond
 COARSE = {"coarse_vertices": 1500}
 
 
+# The pipeline without its reverse check (the forward run, where the verification energy, repair,
+# coverage, product gate and "none" challenger act): the tests of those features run it, which saves
+# the reverse run's ~10 s each; the reverse check has tests of its own, and the veto test keeps the
+# default to check that the reverse check does not undo the veto's fixes.
+ONE_WAY = PipelineConfig(reverse_check=False)
+
+
 @pytest.fixture(scope="module")
 def example():
     col = example_collection()
@@ -181,7 +188,7 @@ def test_verification_rejects_the_turned_round_map(faust, pair, tmp_path_factory
     front/back swapped (error ~53, benchmarks/results/FAUST_r.w*.jsonl); the descriptor term
     of the verification energy must reject it."""
     a, b = faust.shape(pair[0]), faust.shape(pair[1])
-    corr = correspond(a, b)
+    corr = correspond(a, b, config=ONE_WAY)
     gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt4"))
     err = 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt)
     assert err < 5.0, err
@@ -230,7 +237,7 @@ def test_repair_fixes_a_limb_sent_to_its_mirror_partner(faust, pair, tmp_path_fa
     a, b = faust.shape(pair[0]), faust.shape(pair[1])
     gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt5"))
     error = lambda corr: 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt)  # noqa: E731
-    assert error(correspond(a, b)) < 5.0
+    assert error(correspond(a, b, config=ONE_WAY)) < 5.0
     corr = correspond(a, b, config=PipelineConfig(reverse_check=False, curvature_weight=0.0, coverage_weight=0.0))
     assert corr.repairs and all(r.startswith("swap") for r in corr.repairs)
     assert error(corr) < 5.0
@@ -248,7 +255,7 @@ def test_curvature_term_rejects_the_turned_round_map(faust, pair, tmp_path_facto
 
     a, b = faust.shape(pair[0]), faust.shape(pair[1])
     gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt6"))
-    corr = correspond(a, b)
+    corr = correspond(a, b, config=ONE_WAY)
     assert np.isfinite(corr.energy["curvature"])
     assert 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt) < 5.0
     without = correspond(a, b, config=PipelineConfig(reverse_check=False, curvature_weight=0.0, coverage_weight=0.0))
@@ -285,7 +292,7 @@ def test_coverage_term_keeps_the_map_right_in_every_part(request, collection, pa
     a, b = col.shape(pair[0]), col.shape(pair[1])
     gt = GroundTruthDistances(b, col.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt9"))
     error = lambda corr: 100 * map_error(corr.point_map, col.correspondence(pair[0]), gt)  # noqa: E731
-    corr = correspond(a, b)
+    corr = correspond(a, b, config=ONE_WAY)
     assert error(corr) < 4.0 and corr.energy_form == "sum"
     assert error(correspond(a, b, config=PipelineConfig(reverse_check=False, coverage_weight=0.0, product_gate=None, distortion_veto=None))) > 10
 
@@ -299,7 +306,7 @@ def test_product_gate_verifies_dissimilar_shapes_with_the_product(tosca, pair, t
     a, b = tosca.shape(pair[0]), tosca.shape(pair[1])
     gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt10"))
     error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence(pair[0]), gt)  # noqa: E731
-    corr = correspond(a, b)
+    corr = correspond(a, b, config=ONE_WAY)
     assert corr.energy_form == "product"
     first = [h["curvature"] for h in corr.hypotheses if not h["name"].startswith("relocated")]
     assert min(first) > PipelineConfig().product_gate  # the hypotheses before the re-placed ones
@@ -320,8 +327,10 @@ def test_distortion_veto_replaces_a_map_with_a_limb_mirrored(request, collection
     better, and the veto picks it (< 5); on tr_reg_023 -> 048 that contender is the 4th or 5th
     verified hypothesis, seen only by the veto (``veto_depth``); on michael6 -> michael7 (15.1,
     TOSCA_r.auto_notier.jsonl) the right map has 0.72 of the distortion and half the turned
-    triangles (``veto_flip_tier``). The default arm also checks ``reverse_guard``: without it the
-    reverse map undid the michael fixes (a limb mirrored again, benchmarks/results/TOSCA_r.auto.jsonl)."""
+    triangles (``veto_flip_tier``). The default arm, reverse check included, also checks that
+    the reverse map does not undo the fix (under the previous reverse rule without its
+    ``reverse_guard`` it undid the michael fixes, a limb mirrored again,
+    benchmarks/results/TOSCA_r.auto.jsonl)."""
 
     col = request.getfixturevalue(collection)
     a, b = col.shape(pair[0]), col.shape(pair[1])
@@ -340,7 +349,7 @@ def test_no_landmarks_map_is_always_rechecked(tosca, tmp_path_factory):
     a, b = tosca.shape("dog0"), tosca.shape("dog5")
     gt = GroundTruthDistances(b, tosca.correspondence("dog5"), "test-dog5", tmp_path_factory.mktemp("gt12"))
     error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence("dog0"), gt)  # noqa: E731
-    corr = correspond(a, b)
+    corr = correspond(a, b, config=ONE_WAY)
     assert corr.hypothesis == "none" and error(corr) < 2.0
     assert error(correspond(a, b, config=PipelineConfig(reverse_check=False, recheck_none=False))) > 2.5
 
