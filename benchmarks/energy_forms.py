@@ -49,17 +49,11 @@ def main():
         with open(args.out) as fh:
             done = {tuple(line.split()[:2]) for line in fh if line.strip()}
     todo = sorted(k for k, f in forms.items() if f == "sum")[args.part::args.parts]
-    shapes: dict = {}
-
-    def shape(name):
-        if name not in shapes:
-            shapes[name] = col.shape(name)
-        return shapes[name]
-
     for a, b in todo:
         if (a, b) in done:
             continue
-        sel = select_hypothesis(shape(b), shape(a), "auto", 0, PipelineConfig())
+        # the collection keeps each shape (and its cached eigenbasis, landmarks) for later pairs
+        sel = select_hypothesis(col.shape(b), col.shape(a), "auto", 0, PipelineConfig())
         with open(args.out, "a") as fh:
             fh.write(f"{a} {b} {sel.energy_form}\n")
 

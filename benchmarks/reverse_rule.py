@@ -35,6 +35,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
+from ilc.verify import combine_energy  # noqa: E402
+
 TERMS = ("distortion", "flipped", "uncovered", "descriptor", "curvature")
 GRID = (0.0, 0.5, 1.0, 2.0)
 
@@ -62,8 +64,6 @@ def measure(col, a, b, cfg) -> dict:
 
 def _kept(r: dict, w: dict, margin: float) -> dict:
     """The map the reverse check keeps with product exponents ``w`` (the product alone)."""
-    from ilc.verify import combine_energy
-
     take = combine_energy(r["reverse"], w, "product") < (1 - margin) * combine_energy(r["forward"], w, "product")
     return r["reverse"] if take else r["forward"]
 

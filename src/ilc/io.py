@@ -60,7 +60,7 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
         plain = _read_plain_off(path)
         if plain is not None:
             return plain
-    import trimesh
+    import trimesh  # only here: importing it is most of the time a plain OFF file takes
 
     try:
         kwargs = {"maintain_order": True} if ext == ".obj" else {}
