@@ -370,6 +370,20 @@ def test_alternatives_show_the_rival_maps(forward):
     assert other["disagreement"] > 0.1 and other["score"] > 1.1 * auto.score
 
 
+def test_alternative_maps_are_the_rival_maps_in_order(example, forward):
+    """``alternative_maps`` holds the rivals' own maps, in the order of ``alternatives``: each map
+    has the probe distortion its entry reports (the selection's probe, recomputed here)."""
+    from ilc.pipeline import _selection_probe, select_hypothesis
+
+    _, a, b = example
+    assert len(forward.alternative_maps) == len(forward.alternatives) >= 2
+    cfg = PipelineConfig(reverse_check=False)
+    probe = _selection_probe(a, select_hypothesis(a, b, "auto", 0, cfg), cfg)
+    for alt, (C, p2p) in zip(forward.alternatives, forward.alternative_maps):
+        assert C.shape == (cfg.k_final, cfg.k_final) and p2p.shape == (a.n_vertices,) and p2p.dtype == np.int64
+        assert probe.distortion(b, p2p) == pytest.approx(alt["energy"]["distortion"], rel=1e-9)
+
+
 def _stubbed_veto(monkeypatch, distortion: dict):
     """(entry, veto): refined-contender tuples named by their key in ``distortion`` (their stubbed
     guard distortion) with a share of turned triangles, and the veto over them."""
@@ -483,6 +497,8 @@ def test_reverse_check_keeps_the_lower_scoring_direction(example, auto, forward,
     assert np.isnan(check["reverse_ratio"]) and np.isnan(check["distortion_ratio"])  # the previous rule's
     assert (auto.direction == "reverse") == check["kept"] and 0 <= check["disagreement"] <= 1
     assert forward.direction == "forward" and forward.reverse is None and "reverse" not in forward.timings
+    assert len(auto.alternative_maps) == len(auto.alternatives)
+    assert all(p2p.shape == (a.n_vertices,) and p2p.max() < b.n_vertices for _, p2p in auto.alternative_maps)
     if check["kept"]:
         assert auto.hypothesis == f"reverse: {check['hypothesis']}"
         assert all(x["name"].startswith("reverse: ") for x in auto.alternatives)

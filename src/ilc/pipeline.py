@@ -385,6 +385,12 @@ class Correspondence:
         (Euclidean) from where the chosen map sends them, both maps at ``k_final``. A rival
         that scores almost as well and disagrees on a large part of the shape means the
         choice was a close call.
+    alternative_maps : list of (fmap, point_map)
+        The maps of ``alternatives``, in the same order: functional map (target functions ->
+        source functions, at ``k_final``) and (n_source,) int64 point map source -> target,
+        neither polished. Where ``direction`` is "reverse", the reverse run's maps turned round
+        (:func:`reversed_map`). Empty where there were no rivals, and where the choice was
+        made on decimated copies (``resolution``): their maps are between the copies.
     score : float
         Ranking energy of the chosen map at ``k_final`` (before the polish; the "none"
         discount included), comparable with the alternatives' ``score``.
@@ -422,6 +428,7 @@ class Correspondence:
     repairs: list = field(default_factory=list)
     energy_form: str = "sum"
     alternatives: list = field(default_factory=list)
+    alternative_maps: list = field(default_factory=list, repr=False)
     score: float = float("nan")
     direction: str = "forward"
     reverse: dict | None = None
@@ -911,6 +918,11 @@ def _alternatives(source: Shape, target: Shape, p2p, rivals, seed: int, radius: 
             for _, p2p_r, e, r, score in sorted(rivals, key=lambda d: d[4])]
 
 
+def _alternative_maps(rivals) -> list[tuple]:
+    """(fmap, point_map) of the refined rivals, in the order of :func:`_alternatives`."""
+    return [(C_r, np.asarray(p2p_r, dtype=np.int64)) for C_r, p2p_r, *_ in sorted(rivals, key=lambda d: d[4])]
+
+
 def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineConfig):
     """Rounds of :func:`_repair_proposals` on the kept map; a proposal replaces it if it scores lower.
 
@@ -1079,6 +1091,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 repairs = []
     kept_score = _ranking(chosen["name"], chosen["energy"], cfg)
     alternatives = _alternatives(source, target, p2p, rivals, seed)
+    alternative_maps = _alternative_maps(rivals)
     if _polishes(cfg, C, method):
         with timer("polish"):
             C, p2p = _polish(source, target, C, method, ss.mass, seed, cfg)
@@ -1100,6 +1113,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         repairs=repairs,
         energy_form=cfg.energy_form,
         alternatives=alternatives,
+        alternative_maps=alternative_maps,
         score=kept_score,
     )
 
@@ -1137,7 +1151,8 @@ def reversed_map(source: Shape, target: Shape, point_map_ts, k: int):
 
 def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Correspondence,
                   method: str = "zoomout", seed: int = 0, config: PipelineConfig | None = None,
-                  reverse_selection: Selection | None = None, timer=None) -> Correspondence:
+                  reverse_selection: Selection | None = None, timer=None,
+                  reverse_run: Correspondence | None = None) -> Correspondence:
     """Step 7 (``reverse_check``): the map computed target -> source, turned round, against ``corr``.
 
     The reverse run's final map is turned round (:func:`reversed_map`, at the size of its
@@ -1166,6 +1181,9 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
     reverse_selection : Selection, optional
         ``select_hypothesis(target, source, "auto", seed, config)``, where the caller already
         has it (the benchmark refines it with several methods).
+    reverse_run : Correspondence, optional
+        ``refine_map(target, source, reverse_selection, method, seed, config)``, where the
+        caller already has it (``benchmarks/candidate_maps.py`` keeps its rival maps).
 
     Returns
     -------
@@ -1178,7 +1196,7 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
     timer = timer or _Timer()
     with timer("reverse"):
         sel_r = reverse_selection or select_hypothesis(target, source, "auto", seed, cfg)
-        rev = refine_map(target, source, sel_r, method, seed, cfg)
+        rev = reverse_run if reverse_run is not None else refine_map(target, source, sel_r, method, seed, cfg)
         k = rev.fmap.shape[0]
         C, p2p = reversed_map(source, target, rev.point_map, k)
         cfg_f = _refine_config(cfg, selection)  # corr.energy's: the reverse map's is reported in it
@@ -1220,13 +1238,16 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
         if take:
             point_map = np.asarray(p2p, dtype=np.int64)
             lp, conf = _reported_pairs(source, target, point_map, selection)
+            # the rivals as source -> target maps too (~0.1 s each: a nearest-neighbour search)
+            turned = [reversed_map(source, target, p2p_r, C_r.shape[0]) for C_r, p2p_r in rev.alternative_maps]
     timings = {**corr.timings, **timer.t}
     if not take:
         return replace(corr, reverse=check, timings=timings)
     alternatives = [{**a, "name": f"reverse: {a['name']}"} for a in rev.alternatives]
     return replace(corr, point_map=point_map, fmap=C, landmark_pairs=lp, pair_confidence=conf,
                    hypothesis=f"reverse: {rev.hypothesis}", energy=energy, repairs=list(rev.repairs),
-                   alternatives=alternatives, score=rev.score, direction="reverse", reverse=check, timings=timings)
+                   alternatives=alternatives, alternative_maps=turned, score=rev.score, direction="reverse",
+                   reverse=check, timings=timings)
 
 
 def _given_pairs(source: Shape, target: Shape, landmarks) -> np.ndarray:
@@ -1365,7 +1386,7 @@ def correspond(
                 else:
                     lp = np.zeros((0, 2), np.int64)
             return replace(corr, point_map=point_map, fmap=C, landmark_pairs=lp, timings=dict(timer.t),
-                           resolution=(cs.n_vertices, ct.n_vertices))
+                           resolution=(cs.n_vertices, ct.n_vertices), alternative_maps=[])
     return _correspond(source, target, method, landmarks, seed, cfg, timer)
 
 
