@@ -57,13 +57,12 @@ def candidates(col, a: str, b: str) -> dict:
     sel_r = P.select_hypothesis(sb, sa, "auto", 0, cfg)
     rev = P.refine_map(sb, sa, sel_r, "zoomout", 0, cfg)
     final = P.reverse_check(sa, sb, sel, corr, "zoomout", 0, cfg, reverse_selection=sel_r, reverse_run=rev)
-    maps, names, kinds = [corr.point_map], [corr.hypothesis], ["F"]
-    for alt, (_, p2p) in zip(corr.alternatives, corr.alternative_maps):
-        maps.append(p2p), names.append(alt["name"]), kinds.append("f")
-    maps.append(P.reversed_map(sa, sb, rev.point_map, rev.fmap.shape[0])[1])
-    names.append(rev.hypothesis), kinds.append("R")
-    for alt, (C, p2p) in zip(rev.alternatives, rev.alternative_maps):
-        maps.append(P.reversed_map(sa, sb, p2p, C.shape[0])[1]), names.append(alt["name"]), kinds.append("r")
+    turned = lambda C, p2p: P.reversed_map(sa, sb, p2p, C.shape[0])[1]  # noqa: E731
+    runs = [("F", corr.hypothesis, corr.point_map)]
+    runs += [("f", alt["name"], p2p) for alt, (_, p2p) in zip(corr.alternatives, corr.alternative_maps)]
+    runs.append(("R", rev.hypothesis, turned(rev.fmap, rev.point_map)))
+    runs += [("r", alt["name"], turned(C, p2p)) for alt, (C, p2p) in zip(rev.alternatives, rev.alternative_maps)]
+    kinds, names, maps = (list(x) for x in zip(*runs))
     cfg_f = P._refine_config(cfg, sel)
     probe = P._selection_probe(sa, sel, cfg)
     return {

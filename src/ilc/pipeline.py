@@ -51,6 +51,7 @@ pull-back point map ``p2p_21`` of :mod:`ilc.spectral` is the source -> target ma
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -385,11 +386,11 @@ class Correspondence:
         (Euclidean) from where the chosen map sends them, both maps at ``k_final``. A rival
         that scores almost as well and disagrees on a large part of the shape means the
         choice was a close call.
-    alternative_maps : list of (fmap, point_map)
+    alternative_maps : sequence of (fmap, point_map)
         The maps of ``alternatives``, in the same order: functional map (target functions ->
         source functions, at ``k_final``) and (n_source,) int64 point map source -> target,
         neither polished. Where ``direction`` is "reverse", the reverse run's maps turned round
-        (:func:`reversed_map`). Empty where there were no rivals, and where the choice was
+        (:func:`reversed_map`, each when first read). Empty where there were no rivals, and where the choice was
         made on decimated copies (``resolution``): their maps are between the copies.
     score : float
         Ranking energy of the chosen map at ``k_final`` (before the polish; the "none"
@@ -911,16 +912,38 @@ def _distinct_contenders(source: Shape, target: Shape, close, seed: int, cfg: Pi
     return kept
 
 
-def _alternatives(source: Shape, target: Shape, p2p, rivals, seed: int, radius: float = 0.05) -> list[dict]:
-    """The refined rivals of the kept map ``p2p`` as :attr:`Correspondence.alternatives`."""
-    return [{"name": r["name"], "energy": {k: float(v) for k, v in e.items()}, "score": float(score),
-             "disagreement": _disagreement(source, target, p2p_r, p2p, seed, radius)}
-            for _, p2p_r, e, r, score in sorted(rivals, key=lambda d: d[4])]
+def _alternatives(source: Shape, target: Shape, p2p, rivals, seed: int, radius: float = 0.05):
+    """The refined rivals of the kept map ``p2p``, best first: :attr:`Correspondence.alternatives`
+    and :attr:`Correspondence.alternative_maps`."""
+    ranked = sorted(rivals, key=lambda d: d[4])
+    alternatives = [{"name": r["name"], "energy": {k: float(v) for k, v in e.items()}, "score": float(score),
+                     "disagreement": _disagreement(source, target, p2p_r, p2p, seed, radius)}
+                    for _, p2p_r, e, r, score in ranked]
+    return alternatives, [(C_r, np.asarray(p2p_r, dtype=np.int64)) for C_r, p2p_r, *_ in ranked]
 
 
-def _alternative_maps(rivals) -> list[tuple]:
-    """(fmap, point_map) of the refined rivals, in the order of :func:`_alternatives`."""
-    return [(C_r, np.asarray(p2p_r, dtype=np.int64)) for C_r, p2p_r, *_ in sorted(rivals, key=lambda d: d[4])]
+class _TurnedMaps(Sequence):
+    """The reverse run's rival maps turned round to source -> target (:func:`reversed_map`), each
+    computed when first read: ~0.1 s a map (a nearest-neighbour search), which a pipeline run whose
+    caller never looks at them should not pay."""
+
+    def __init__(self, source: Shape, target: Shape, maps):
+        self._shapes = (source, target)
+        self._maps = list(maps)
+        self._turned: dict[int, tuple] = {}
+
+    def __len__(self) -> int:
+        return len(self._maps)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        i = range(len(self))[i]  # negative indices; IndexError ends iteration
+        if i not in self._turned:
+            C_r, p2p_r = self._maps[i]
+            C, p2p = reversed_map(*self._shapes, p2p_r, C_r.shape[0])
+            self._turned[i] = (C, np.asarray(p2p, dtype=np.int64))
+        return self._turned[i]
 
 
 def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineConfig):
@@ -1090,8 +1113,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
                 repairs = []
     kept_score = _ranking(chosen["name"], chosen["energy"], cfg)
-    alternatives = _alternatives(source, target, p2p, rivals, seed)
-    alternative_maps = _alternative_maps(rivals)
+    alternatives, alternative_maps = _alternatives(source, target, p2p, rivals, seed)
     if _polishes(cfg, C, method):
         with timer("polish"):
             C, p2p = _polish(source, target, C, method, ss.mass, seed, cfg)
@@ -1238,15 +1260,13 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
         if take:
             point_map = np.asarray(p2p, dtype=np.int64)
             lp, conf = _reported_pairs(source, target, point_map, selection)
-            # the rivals as source -> target maps too (~0.1 s each: a nearest-neighbour search)
-            turned = [reversed_map(source, target, p2p_r, C_r.shape[0]) for C_r, p2p_r in rev.alternative_maps]
     timings = {**corr.timings, **timer.t}
     if not take:
         return replace(corr, reverse=check, timings=timings)
     alternatives = [{**a, "name": f"reverse: {a['name']}"} for a in rev.alternatives]
     return replace(corr, point_map=point_map, fmap=C, landmark_pairs=lp, pair_confidence=conf,
                    hypothesis=f"reverse: {rev.hypothesis}", energy=energy, repairs=list(rev.repairs),
-                   alternatives=alternatives, alternative_maps=turned, score=rev.score, direction="reverse",
+                   alternatives=alternatives, alternative_maps=_TurnedMaps(source, target, rev.alternative_maps), score=rev.score, direction="reverse",
                    reverse=check, timings=timings)
 
 
