@@ -3,12 +3,13 @@
 ilc: read both meshes, eigenbases, landmarks on both shapes, matching,
 verification of the hypotheses, ZoomOut refinement, the reverse check (``ilc.correspond``);
 again without the reverse check (``ilc match --one-way``), with ``ilc.pipeline.FAST``
-(``ilc match --fast``) and with every choice made on copies decimated to ~1500 vertices, the map
-then refined on the full meshes (``ilc match --coarse``).
+(``ilc match --fast``), with every choice made on copies decimated to ~1500 vertices, the map
+then refined on the full meshes (``ilc match --coarse``), and with both (``ilc match --coarse --fast``, :data:`ilc.pipeline.COARSE_FAST`: the fast settings on the
+copies, with the reverse check).
 pyFM 1.3.1: read both meshes, ``preprocess`` (200 eigenpairs, WKS), 20x20
 functional map with the orientation term, ZoomOut 20 -> 100 at full resolution.
 
-Each pair runs the four ilc variants, then pyFM, alternating, single-threaded; the ratio per pair is
+Each pair runs the five ilc variants, then pyFM, alternating, single-threaded; the ratio per pair is
 reported (the machine is shared, so absolute seconds drift; the ratio is the number).
 
     OMP_NUM_THREADS=1 python benchmarks/correspondence_speed.py [--pairs 5]
@@ -36,7 +37,7 @@ def main():
 
     import ilc
     from ilc.datasets import open_collection
-    from ilc.pipeline import COARSE_VERTICES, FAST, PipelineConfig
+    from ilc.pipeline import COARSE_FAST, COARSE_VERTICES, FAST, PipelineConfig
     from ilc.evaluation import GroundTruthDistances, map_error
 
     col = open_collection(args.collection)
@@ -44,9 +45,10 @@ def main():
     pairs += [p for p in col.pairs()[:: max(1, len(col.pairs()) // args.pairs)] if p not in pairs]
     pairs = pairs[: args.pairs]
     # ilc's default, the default without the reverse check (--one-way), the fast settings, and
-    # the choice made on decimated copies (--coarse)
+    # the choice made on decimated copies (--coarse), and both (--coarse --fast)
     variants = [("ilc", {}), ("one-way", {"reverse_check": False}), ("fast", dict(FAST)),
-                ("coarse", {"coarse_vertices": COARSE_VERTICES})]
+                ("coarse", {"coarse_vertices": COARSE_VERTICES}),
+                ("c+fast", dict(COARSE_FAST))]
     print(f"OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}; seconds from two files to the map")
     print(f"{'pair':<26}" + "".join(f"{name + ' [s]':>14}" for name, _ in variants) + f"{'pyFM [s]':>10}"
           + "".join(f"{name:>9}" for name, _ in variants) + "".join(f"{name + ' err':>13}" for name, _ in variants)

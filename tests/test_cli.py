@@ -176,6 +176,22 @@ def test_match_fast_uses_the_fast_settings(monkeypatch):
     assert cfg.repair_rounds == 0  # --no-repair still holds
 
 
+def test_match_config_combines_the_speed_options():
+    from ilc.cli import match_config
+    from ilc.pipeline import COARSE_FAST, COARSE_VERTICES, FAST, PipelineConfig
+
+    assert match_config() == PipelineConfig()
+    fast = match_config(fast=True)
+    assert all(getattr(fast, k) == v for k, v in FAST.items()) and fast.coarse_vertices is None
+    both = match_config(fast=True, coarse=True, no_repair=True)
+    assert all(getattr(both, k) == v for k, v in COARSE_FAST.items())
+    assert both.reverse_check and both.coarse_vertices == COARSE_VERTICES and both.repair_rounds == 0
+    assert not match_config(fast=True, coarse=True, one_way=True).reverse_check
+    assert match_config(coarse=True).reverse_check and match_config(coarse=True).k_polish == PipelineConfig().k_polish
+    product = match_config("product", fast=True)
+    assert product.energy_form == "product" and product.product_gate is None and not product.reverse_check
+
+
 def test_match_coarse_chooses_on_decimated_copies(monkeypatch):
     import ilc.pipeline as pipeline
 

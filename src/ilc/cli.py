@@ -160,6 +160,28 @@ def landmarks(
                 typer.echo(f"wrote {path}")
 
 
+def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = False, one_way: bool = False,
+                 coarse: bool = False):
+    """The :class:`ilc.pipeline.PipelineConfig` of ``ilc match`` with these options.
+
+    ``--fast`` is :data:`ilc.pipeline.FAST`, ``--coarse`` adds ``coarse_vertices``; both together
+    are :data:`ilc.pipeline.COARSE_FAST`, which keeps the reverse check (cheap on the copies, and
+    without it bodies come out turned round there); ``--one-way`` turns it off in every case.
+    """
+    from .pipeline import COARSE_FAST, COARSE_VERTICES, FAST, PipelineConfig
+
+    config = PipelineConfig() if energy == "auto" else PipelineConfig(energy_form=energy, product_gate=None)
+    if no_repair:
+        config.relocate_swaps, config.repair_rounds = False, 0
+    if fast:
+        config = replace(config, **(COARSE_FAST if coarse else FAST))
+    if coarse:
+        config.coarse_vertices = COARSE_VERTICES
+    if one_way:
+        config.reverse_check = False
+    return config
+
+
 @app.command()
 def match(
     source_path: Path = typer.Argument(..., metavar="SOURCE", help="Source mesh."),
@@ -180,7 +202,8 @@ def match(
     ),
     fast: bool = typer.Option(
         False, "--fast", help="No polish, no reverse check, sampled refinement iterations, duplicate contenders "
-        "refined once: about a third of the default's time, less accurate.",
+        "refined once: about a third of the default's time, less accurate. With --coarse: the same on the "
+        "decimated copies, with the reverse check kept (1.4x pyFM's speed; FAUST_r 2.05 / TOSCA_r 3.55).",
     ),
     one_way: bool = typer.Option(
         False, "--one-way", help="Skip the reverse check (the pipeline run target -> source too, its map kept "
@@ -189,7 +212,8 @@ def match(
     coarse: bool = typer.Option(
         False, "--coarse", help="Choose the map on copies decimated to ~1500 vertices, then refine it on the "
         "full meshes (ZoomOut methods): ~2.5x faster than the default, less accurate on the benchmarks "
-        "(FAUST_r 1.75 / TOSCA_r 3.47, measured with the previous reverse check, whose default gave 1.59 / 2.87).",
+        "(FAUST_r 1.75 / TOSCA_r 3.47, measured with the previous reverse check, whose default gave 1.59 / 2.87; "
+        "the default now 1.58 / 2.82).",
     ),
     energy: str = typer.Option(
         "auto", "--energy",
@@ -200,7 +224,7 @@ def match(
     """Dense point-to-point map from SOURCE to TARGET."""
     with _errors():
         from .io import dumps_json, read_indices, write_indices
-        from .pipeline import COARSE_VERTICES, ENERGY_KEYS, FAST, METHODS, PipelineConfig, correspond
+        from .pipeline import ENERGY_KEYS, METHODS, correspond
 
         if method not in METHODS:
             _fail(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
@@ -222,15 +246,7 @@ def match(
         prog.stage("landmarks, verification, refinement")
         if energy not in ("auto", "sum", "product"):
             _fail(f"unknown energy '{energy}' (choose from auto, sum, product)")
-        config = PipelineConfig() if energy == "auto" else PipelineConfig(energy_form=energy, product_gate=None)
-        if no_repair:
-            config.relocate_swaps, config.repair_rounds = False, 0
-        if fast:
-            config = replace(config, **FAST)
-        if one_way:
-            config.reverse_check = False
-        if coarse:
-            config.coarse_vertices = COARSE_VERTICES
+        config = match_config(energy, no_repair=no_repair, fast=fast, one_way=one_way, coarse=coarse)
         corr = correspond(source, target, method=method, landmarks=lm, seed=seed, config=config)
         prog.close()
         point_map = target.input_index[corr.point_map]
