@@ -4,8 +4,8 @@ ilc: read both meshes, eigenbases, landmarks on both shapes, matching,
 verification of the hypotheses, ZoomOut refinement, the reverse check (``ilc.correspond``);
 again without the reverse check (``ilc match --one-way``), with ``ilc.pipeline.FAST``
 (``ilc match --fast``), with every choice made on copies decimated to ~1500 vertices, the map
-then refined on the full meshes (``ilc match --coarse``), and with both (``ilc match --coarse --fast``, :data:`ilc.pipeline.COARSE_FAST`: the fast settings on the
-copies, with the reverse check).
+then refined on the full meshes (``ilc match --coarse``), and with both (``ilc match --coarse
+--fast``, :data:`ilc.pipeline.COARSE_FAST`: the fast settings on the copies, with the reverse check).
 pyFM 1.3.1: read both meshes, ``preprocess`` (200 eigenpairs, WKS), 20x20
 functional map with the orientation term, ZoomOut 20 -> 100 at full resolution.
 

@@ -185,7 +185,8 @@ def test_match_config_combines_the_speed_options():
     assert all(getattr(fast, k) == v for k, v in FAST.items()) and fast.coarse_vertices is None
     both = match_config(fast=True, coarse=True, no_repair=True)
     assert all(getattr(both, k) == v for k, v in COARSE_FAST.items())
-    assert both.reverse_check and both.coarse_vertices == COARSE_VERTICES and both.repair_rounds == 0
+    assert both.reverse_check and both.coarse_vertices < COARSE_VERTICES and both.repair_rounds == 0
+    assert match_config(coarse=True).coarse_vertices == COARSE_VERTICES
     assert not match_config(fast=True, coarse=True, one_way=True).reverse_check
     assert match_config(coarse=True).reverse_check and match_config(coarse=True).k_polish == PipelineConfig().k_polish
     product = match_config("product", fast=True)

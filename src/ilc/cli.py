@@ -164,9 +164,10 @@ def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = 
                  coarse: bool = False):
     """The :class:`ilc.pipeline.PipelineConfig` of ``ilc match`` with these options.
 
-    ``--fast`` is :data:`ilc.pipeline.FAST`, ``--coarse`` adds ``coarse_vertices``; both together
-    are :data:`ilc.pipeline.COARSE_FAST`, which keeps the reverse check (cheap on the copies, and
-    without it bodies come out turned round there); ``--one-way`` turns it off in every case.
+    ``--fast`` is :data:`ilc.pipeline.FAST`, ``--coarse`` sets ``coarse_vertices`` to
+    :data:`ilc.pipeline.COARSE_VERTICES`; both together are :data:`ilc.pipeline.COARSE_FAST`
+    (smaller copies, and the reverse check kept: cheap on the copies, and without it bodies come
+    out turned round there); ``--one-way`` turns the reverse check off in every case.
     """
     from .pipeline import COARSE_FAST, COARSE_VERTICES, FAST, PipelineConfig
 
@@ -175,7 +176,7 @@ def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = 
         config.relocate_swaps, config.repair_rounds = False, 0
     if fast:
         config = replace(config, **(COARSE_FAST if coarse else FAST))
-    if coarse:
+    elif coarse:
         config.coarse_vertices = COARSE_VERTICES
     if one_way:
         config.reverse_check = False
@@ -202,8 +203,8 @@ def match(
     ),
     fast: bool = typer.Option(
         False, "--fast", help="No polish, no reverse check, sampled refinement iterations, duplicate contenders "
-        "refined once: about a third of the default's time, less accurate. With --coarse: the same on the "
-        "decimated copies, with the reverse check kept (1.4x pyFM's speed; FAUST_r 2.05 / TOSCA_r 3.55).",
+        "refined once: about a third of the default's time, less accurate. With --coarse: the same on copies "
+        "decimated to ~1000 vertices, with the reverse check kept (1.8x pyFM's speed; FAUST_r 1.71 / TOSCA_r 3.49).",
     ),
     one_way: bool = typer.Option(
         False, "--one-way", help="Skip the reverse check (the pipeline run target -> source too, its map kept "

@@ -343,13 +343,16 @@ COARSE_VERTICES = 1500
 #: reverse check), less accurate. ``PipelineConfig(**FAST)``.
 FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None, "reverse_check": False}
 
-#: ``ilc match --coarse --fast``: :data:`FAST` on the decimated copies, but with the reverse check,
-#: which costs little there and keeps most bodies from being turned round on the copies. Full lists
-#: (``benchmarks/results/*.coarse_fast_rev.jsonl``): FAUST_r 2.05, TOSCA_r 3.55 (``--coarse``: 1.75
-#: / 3.47), 1.4x pyFM's speed (``benchmarks/correspondence_speed.py``; ``--coarse`` 0.9x); without
-#: the reverse check (``FAST`` plus ``coarse_vertices``, ``*.coarse_fast.jsonl``) 2.80 / 3.81, with 8
-#: FAUST_r maps turned round or with limbs exchanged (error 13.7-53.8), 2.6 s a pair there against 4.5.
-COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": COARSE_VERTICES}
+#: ``ilc match --coarse --fast``: :data:`FAST` on copies decimated to ~1000 vertices, but with the
+#: reverse check, which costs little there and keeps most bodies from being turned round on the
+#: copies. Full lists (``benchmarks/results/*.coarse_fast_1000.jsonl``): FAUST_r 1.71, TOSCA_r 3.49
+#: (``--coarse``: 1.75 / 3.47; the default 1.58 / 2.82), 1.8x pyFM's speed
+#: (``benchmarks/correspondence_speed.py``). The same at 1500 vertices (``*.coarse_fast_rev.jsonl``):
+#: 2.05 / 3.55 (two FAUST_r maps turned round, right at 1000; TOSCA_r 25 maps better by > 0.5 at 1000,
+#: 36 worse: a draw), ~1.5x the time a pair; at 1500 without the reverse check (``FAST`` plus
+#: ``coarse_vertices``, ``*.coarse_fast.jsonl``) 2.80 / 3.81, 8 FAUST_r maps turned round or with
+#: limbs exchanged (error 13.7-53.8).
+COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000}
 
 
 @dataclass
