@@ -57,11 +57,12 @@ def candidates(col, a: str, b: str) -> dict:
     sel_r = P.select_hypothesis(sb, sa, "auto", 0, cfg)
     rev = P.refine_map(sb, sa, sel_r, "zoomout", 0, cfg)
     final = P.reverse_check(sa, sb, sel, corr, "zoomout", 0, cfg, reverse_selection=sel_r, reverse_run=rev)
-    turned = lambda C, p2p: P.reversed_map(sa, sb, p2p, C.shape[0])[1]  # noqa: E731
+    # the reverse run's maps turned round as the reverse check turns them (its kept map included)
+    turned = P._TurnedMaps(sa, sb, [(rev.fmap, rev.point_map), *rev.alternative_maps])
     runs = [("F", corr.hypothesis, corr.point_map)]
     runs += [("f", alt["name"], p2p) for alt, (_, p2p) in zip(corr.alternatives, corr.alternative_maps)]
-    runs.append(("R", rev.hypothesis, turned(rev.fmap, rev.point_map)))
-    runs += [("r", alt["name"], turned(C, p2p)) for alt, (C, p2p) in zip(rev.alternatives, rev.alternative_maps)]
+    runs.append(("R", rev.hypothesis, turned[0][1]))
+    runs += [("r", alt["name"], p2p) for alt, (_, p2p) in zip(rev.alternatives, turned[1:])]
     kinds, names, maps = (list(x) for x in zip(*runs))
     cfg_f = P._refine_config(cfg, sel)
     probe = P._selection_probe(sa, sel, cfg)

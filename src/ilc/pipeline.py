@@ -1277,8 +1277,8 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
     alternatives = [{**a, "name": f"reverse: {a['name']}"} for a in rev.alternatives]
     return replace(corr, point_map=point_map, fmap=C, landmark_pairs=lp, pair_confidence=conf,
                    hypothesis=f"reverse: {rev.hypothesis}", energy=energy, repairs=list(rev.repairs),
-                   alternatives=alternatives, alternative_maps=_TurnedMaps(source, target, rev.alternative_maps), score=rev.score, direction="reverse",
-                   reverse=check, timings=timings)
+                   alternatives=alternatives, alternative_maps=_TurnedMaps(source, target, rev.alternative_maps),
+                   score=rev.score, direction="reverse", reverse=check, timings=timings)
 
 
 def _given_pairs(source: Shape, target: Shape, landmarks) -> np.ndarray:
