@@ -94,3 +94,20 @@ def test_symmetric_pairs_are_mirror_partners(example):
     vts, sym = col.correspondence("tr_reg_001"), col.correspondence("tr_reg_001", symmetric=True)
     verts = np.array([[cb.indices[i], cb.indices[j]] for i, j in pairs])
     assert landmark_pair_correct(b, b, verts, vts, sym, 0.1).all()
+
+
+def test_symmetric_pairs_find_both_limb_pairs_on_tosca(tosca):
+    """On michael7 the best three self-assignments all swap the hands only; the feet, the pair the
+    repair must exchange on michael7 -> michael9 (legs mapped to their mirror partners), first
+    appear further down, hence the default of eight."""
+    from ilc.matching import SYMMETRY_ASSIGNMENTS, symmetric_pairs
+
+    shape = tosca.shape("michael7")
+    cands = landmark_candidates(shape, n=7)
+    vts, sym = tosca.correspondence("michael7"), tosca.correspondence("michael7", symmetric=True)
+    pairs = symmetric_pairs(cands)
+    assert SYMMETRY_ASSIGNMENTS == 8 and len(pairs) == 2
+    verts = np.array([[cands.indices[i], cands.indices[j]] for i, j in pairs])
+    # the feet candidates sit 0.08-0.1 sqrt(area) from each other's mirror image
+    assert landmark_pair_correct(shape, shape, verts, vts, sym, 0.15).all()
+    assert len(symmetric_pairs(cands, n_assignments=3)) == 1

@@ -223,6 +223,8 @@ def test_repair_proposals_exchange_symmetric_images(example, auto):
         moved = props["swap all"][:, 1] != plain[:, 1]
         assert moved.sum() == 2 * len(sym) or len(np.unique(plain[:, 1])) < len(plain)
     assert not _repair_proposals(a, ca, auto.point_map, relocated=False)[0][0] == "relocated"
+    one = symmetric_pairs(ca, n_assignments=1)  # PipelineConfig.symmetry_assignments reaches here
+    assert len(_repair_proposals(a, ca, auto.point_map, assignments=1)) == 1 + len(one) + (len(one) > 1)
 
 
 @pytest.mark.parametrize("pair", [("tr_reg_055", "tr_reg_061"), ("tr_reg_057", "tr_reg_065")])

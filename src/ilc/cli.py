@@ -204,7 +204,7 @@ def match(
     fast: bool = typer.Option(
         False, "--fast", help="No polish, no reverse check, sampled refinement iterations, duplicate contenders "
         "refined once: about a third of the default's time, less accurate. With --coarse: the same on copies "
-        "decimated to ~1000 vertices, with the reverse check kept (1.8x pyFM's speed; FAUST_r 1.71 / TOSCA_r 3.49).",
+        "decimated to ~1000 vertices, with the reverse check kept (1.7x pyFM's speed; FAUST_r 1.71 / TOSCA_r 3.28).",
     ),
     one_way: bool = typer.Option(
         False, "--one-way", help="Skip the reverse check (the pipeline run target -> source too, its map kept "

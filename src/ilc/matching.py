@@ -134,6 +134,12 @@ class MatchHypothesis:
 
 DEFAULT_WEIGHTS = {"orientation": 1.0, "descriptor": 1.5, "geodesic": 2.0, "score": 2.0, "size": 0.05}
 
+#: How many self-assignments :func:`symmetric_pairs` takes its 2-cycles from
+#: (``benchmarks/symmetric_pairs.py``: of the 152 / 200 mirror pairs among the TOSCA_r / FAUST_r
+#: candidates, 3 found 113 / 196, with 8 / 0 wrong ones; 8 finds 135 / 200, with 10 / 0 wrong).
+#: Shapes with every pair found: 43 -> 65 of 76 / 96 -> 100 of 100.
+SYMMETRY_ASSIGNMENTS = 8
+
 
 def _assignments(na: int, nb: int, p: int):
     """All injective assignments of p of A's slots to p of B's slots, shape (h, p, 2)."""
@@ -320,14 +326,16 @@ def self_symmetry(cands: LandmarkCandidates, min_pairs: int = 3, max_pairs: int 
     return next(_self_permutations(cands, min_pairs, max_pairs, weights), {})
 
 
-def symmetric_pairs(cands: LandmarkCandidates, n_assignments: int = 3, weights=None) -> list[tuple[int, int]]:
+def symmetric_pairs(cands: LandmarkCandidates, n_assignments: int = SYMMETRY_ASSIGNMENTS,
+                    weights=None) -> list[tuple[int, int]]:
     """Disjoint pairs of candidate slots that a symmetry of the shape exchanges.
 
     The 2-cycles (i <-> j) of the best ``n_assignments`` non-trivial assignments of the
     candidate set to itself that have any, best assignment first, keeping only pairs
     disjoint from those already taken. On a body: the two hands, the two feet. The best
     assignment alone often swaps only one of them (the other pair is then a fixed point
-    of it), hence the union.
+    of it), hence the union; on TOSCA_r the second pair often first appears in the 4th to
+    8th assignment (:data:`SYMMETRY_ASSIGNMENTS`).
 
     Returns
     -------

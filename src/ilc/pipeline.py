@@ -57,6 +57,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .errors import InvalidArgumentError
+from .matching import SYMMETRY_ASSIGNMENTS
 from .shape import Shape
 
 METHODS = ("zoomout", "fast_zoomout", "icp", "fmap", "hkm")
@@ -162,7 +163,11 @@ class PipelineConfig:
     it by that margin.
     ``relocate_swaps``: the "relocated" hypothesis also comes with the images of each
     symmetric pair of source candidates (:func:`ilc.matching.symmetric_pairs`) exchanged,
-    and of all of them.
+    and of all of them. ``symmetry_assignments``: how many self-assignments of the source
+    candidates those pairs are read from (here and in the repair); at 3 (the previous default)
+    TOSCA_r shapes often lacked their second pair (michael7: the hands, not the feet), so legs
+    mapped to their mirror partners could not be exchanged back (michael7 -> michael9 17.58 ->
+    1.45 at 8; ``benchmarks/symmetric_pairs.py``, README).
     ``repair_rounds``: after refinement, the kept map proposes new landmark sets (its
     images of the source candidates, and the same with the images of symmetric
     candidates exchanged: a limb mapped to its mirror partner); each is refined and
@@ -304,6 +309,7 @@ class PipelineConfig:
     repair_rounds: int = 1
     repair_relocate: bool = False
     relocate_swaps: bool = True
+    symmetry_assignments: int = SYMMETRY_ASSIGNMENTS
     swap_guard: float | None = 0.1
     guard_samples: int = 100
     sampled_refine: bool = True
@@ -345,8 +351,9 @@ FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None
 
 #: ``ilc match --coarse --fast``: :data:`FAST` on copies decimated to ~1000 vertices, but with the
 #: reverse check, which costs little there and keeps most bodies from being turned round on the
-#: copies. Full lists (``benchmarks/results/*.coarse_fast_1000.jsonl``): FAUST_r 1.71, TOSCA_r 3.49
-#: (``--coarse``: 1.75 / 3.47; the default 1.58 / 2.82), 1.8x pyFM's speed
+#: copies. Full lists (``benchmarks/results/*.coarse_fast_sym8.jsonl``): FAUST_r 1.71, TOSCA_r 3.28
+#: (3.49 with the previous 3 self-assignments for the symmetric pairs, ``*.coarse_fast_1000.jsonl``;
+#: ``--coarse``: 1.75 / 3.47 with those; the default 1.58 / 2.60), 1.7-1.8x pyFM's speed
 #: (``benchmarks/correspondence_speed.py``). The same at 1500 vertices (``*.coarse_fast_rev.jsonl``):
 #: 2.05 / 3.55 (two FAUST_r maps turned round, right at 1000; TOSCA_r 25 maps better by > 0.5 at 1000,
 #: 36 worse: a draw), ~1.5x the time a pair; at 1500 without the reverse check (``FAST`` plus
@@ -768,7 +775,8 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         # re-place the landmarks with the best map so far: its images of the source
         # candidates are often better partners than any detected target point
         best = min(results, key=lambda r: r["score"])
-        for name, pairs in _repair_proposals(source, source_candidates, best["p2p"], swaps=cfg.relocate_swaps):
+        for name, pairs in _repair_proposals(source, source_candidates, best["p2p"], swaps=cfg.relocate_swaps,
+                                              assignments=cfg.symmetry_assignments):
             results.append(evaluate(name if name == "relocated" else f"relocated, {name}", pairs))
 
     order = sorted(range(len(results)), key=lambda i: results[i]["score"]) if verify else [0]
@@ -806,7 +814,8 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
 
 
 def _repair_proposals(source: Shape, source_candidates, point_map: np.ndarray,
-                      relocated: bool = True, swaps: bool = True) -> list[tuple[str, np.ndarray]]:
+                      relocated: bool = True, swaps: bool = True,
+                      assignments: int = SYMMETRY_ASSIGNMENTS) -> list[tuple[str, np.ndarray]]:
     """Landmark sets proposed by a dense map: the images of the source candidates (``relocated``),
     and (``swaps``) the same with the images of each symmetric pair of candidates, and of all
     of them, exchanged."""
@@ -815,7 +824,8 @@ def _repair_proposals(source: Shape, source_candidates, point_map: np.ndarray,
     src = np.asarray(source_candidates.indices, dtype=np.int64)
     img = np.asarray(point_map)[src]
     out = [("relocated", np.stack([src, img], axis=1))] if relocated else []
-    sym = _per_candidates(source, symmetric_pairs, source_candidates) if swaps else []
+    key = (assignments, *(int(v) for v in source_candidates.indices))
+    sym = source.memo("symmetric_pairs", key, lambda: symmetric_pairs(source_candidates, assignments)) if swaps else []
     swapped_all = img.copy()
     for i, j in sym:
         im = img.copy()
@@ -970,7 +980,8 @@ def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineC
     accepted: list[str] = []
     for _ in range(cfg.repair_rounds):
         best = None
-        for name, pairs in _repair_proposals(source, selection.source_candidates, p2p, cfg.repair_relocate):
+        for name, pairs in _repair_proposals(source, selection.source_candidates, p2p, cfg.repair_relocate,
+                                              assignments=cfg.symmetry_assignments):
             C0 = _init_fmap(target, source, st, ss, pairs, cfg, selection.operators)
             C_r, p2p_r = run(C0, pairs)
             e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
