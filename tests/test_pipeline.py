@@ -346,14 +346,16 @@ def test_no_landmarks_map_is_always_rechecked(tosca, tmp_path_factory):
     """dog0 -> dog5: the "none" hypothesis ranks 6th on its cheap map (outside the recheck),
     but its refined map scores lowest and keeps distances best; before it was always refined
     the landmarks made the map worse (3.2 against 1.1 without landmarks,
-    benchmarks/results/TOSCA_r.auto_nochallenger.jsonl)."""
+    benchmarks/results/TOSCA_r.auto_nochallenger.jsonl). The failure is shown with the symmetric
+    pairs of 3 self-assignments: with the default 8 a swapped landmark set mends it too."""
 
     a, b = tosca.shape("dog0"), tosca.shape("dog5")
     gt = GroundTruthDistances(b, tosca.correspondence("dog5"), "test-dog5", tmp_path_factory.mktemp("gt12"))
     error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence("dog0"), gt)  # noqa: E731
     corr = correspond(a, b, config=ONE_WAY)
     assert corr.hypothesis == "none" and error(corr) < 2.0
-    assert error(correspond(a, b, config=PipelineConfig(reverse_check=False, recheck_none=False))) > 2.5
+    unchecked = PipelineConfig(reverse_check=False, recheck_none=False, symmetry_assignments=3)
+    assert error(correspond(a, b, config=unchecked)) > 2.5
 
 
 def test_alternatives_show_the_rival_maps(forward):
@@ -517,12 +519,13 @@ def test_reverse_direction_fixes_a_pair_the_forward_one_gets_wrong(tosca, pair, 
     one (2.0 / 4.2). The default rule keeps it because it scores lower in the forward
     direction's product energy (``reverse_weights``; arbiter ratio 0.74 on david11 -> david6);
     the previous rule (``reverse_weights=None``, run on the other pair) because it scores lower
-    in both directions' energies."""
+    in both directions' energies. david11 -> david6 with the symmetric pairs of 3 self-assignments:
+    with the default 8 the forward run already mends the limb (2.3)."""
 
     a, b = tosca.shape(pair[0]), tosca.shape(pair[1])
     gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt13"))
     error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence(pair[0]), gt)  # noqa: E731
-    cfg = PipelineConfig() if rule == "arbiter" else PipelineConfig(reverse_weights=None)
+    cfg = PipelineConfig(symmetry_assignments=3) if rule == "arbiter" else PipelineConfig(reverse_weights=None)
     corr = correspond(a, b, config=cfg)
     assert corr.direction == "reverse" and corr.hypothesis.startswith("reverse: ") and corr.reverse["kept"]
     if rule == "arbiter":
