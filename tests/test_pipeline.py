@@ -520,7 +520,7 @@ def test_reverse_direction_fixes_a_pair_the_forward_one_gets_wrong(tosca, pair, 
     direction's product energy (``reverse_weights``; arbiter ratio 0.74 on david11 -> david6);
     the previous rule (``reverse_weights=None``, run on the other pair) because it scores lower
     in both directions' energies. david11 -> david6 with the symmetric pairs of 3 self-assignments:
-    with the default 8 the forward run already mends the limb (2.3)."""
+    with the default 8 the forward run already mends the limb (1.93, `*.auto_symmetry8.jsonl`)."""
 
     a, b = tosca.shape(pair[0]), tosca.shape(pair[1])
     gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt13"))
