@@ -37,11 +37,12 @@ import numpy as np  # noqa: E402
 
 def mirror_partners(shape, cands, vts, sym_vts, tol: float) -> set[tuple[int, int]]:
     """Slot pairs (i, j), i < j, of candidates that are each other's mirror partner."""
-    from ilc.evaluation import carry_points
     from ilc.geodesics import geodesic_distance
 
     d = np.stack([geodesic_distance(shape, int(v)) for v in cands.indices]) / shape.sqrt_area
-    mirrors = carry_points(shape, vts, sym_vts, cands.indices)
+    # a candidate's mirror image: the symmetric partner of its nearest template point (what
+    # ilc.evaluation.carry_points does, from the distances already at hand)
+    mirrors = sym_vts[np.argmin(d[:, vts], axis=1)]
     partner = [int(np.argmin(d[:, m])) if d[:, m].min() <= tol else -1 for m in mirrors]
     return {(i, j) for i, j in enumerate(partner) if j > i and partner[j] == i}
 

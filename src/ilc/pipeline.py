@@ -612,10 +612,12 @@ def _energy_terms(ss: _Spectrum, st: _Spectrum, cfg: PipelineConfig):
     return wks, curv
 
 
-def _per_candidates(shape: Shape, fn, cands):
-    """``fn(cands)`` for a candidate set of ``shape``, computed once per set and kept on the shape
-    (each shape is the source of some pairs and the target of others in a benchmark)."""
-    return shape.memo(fn.__name__, tuple(int(v) for v in cands.indices), lambda: fn(cands))
+def _per_candidates(shape: Shape, fn, cands, **kwargs):
+    """``fn(cands, **kwargs)`` for a candidate set of ``shape``, computed once per set and keyword
+    values and kept on the shape (each shape is the source of some pairs and the target of others
+    in a benchmark)."""
+    key = (tuple(int(v) for v in cands.indices), tuple(sorted(kwargs.items())))
+    return shape.memo(fn.__name__, key, lambda: fn(cands, **kwargs))
 
 
 def _reported_pairs(source: Shape, target: Shape, point_map, selection) -> tuple[np.ndarray, np.ndarray]:
@@ -824,8 +826,7 @@ def _repair_proposals(source: Shape, source_candidates, point_map: np.ndarray,
     src = np.asarray(source_candidates.indices, dtype=np.int64)
     img = np.asarray(point_map)[src]
     out = [("relocated", np.stack([src, img], axis=1))] if relocated else []
-    key = (assignments, *(int(v) for v in source_candidates.indices))
-    sym = source.memo("symmetric_pairs", key, lambda: symmetric_pairs(source_candidates, assignments)) if swaps else []
+    sym = _per_candidates(source, symmetric_pairs, source_candidates, n_assignments=assignments) if swaps else []
     swapped_all = img.copy()
     for i, j in sym:
         im = img.copy()
