@@ -197,6 +197,27 @@ def test_sampled_least_squares_fit_matches_lstsq():
     np.testing.assert_allclose(cv._least_squares(A, B), np.linalg.lstsq(A, B, rcond=None)[0], atol=1e-8)
 
 
+@pytest.mark.parametrize("dim", [2, 3, 5])
+def test_euclidean_farthest_point_sampling_takes_the_farthest_point_each_step(dim):
+    X = np.random.default_rng(dim).standard_normal((300, dim))
+    s = rf.farthest_point_sampling(X, 40, seed=3)
+    assert len(np.unique(s)) == 40
+    assert s[0] == np.random.default_rng(3).integers(300)
+    for i in range(1, 40):  # by brute force: the point farthest from those chosen before it
+        d = np.linalg.norm(X[:, None, :] - X[s[:i]][None, :, :], axis=2).min(axis=1)
+        assert d[s[i]] == pytest.approx(d.max(), rel=1e-12)
+    assert sorted(rf.farthest_point_sampling(X, 1000, seed=0)) == list(range(300))
+
+
+def test_refine_samples_of_every_vertex_are_all_vertices(starfish):
+    from ilc.pipeline import _refine_samples
+
+    np.testing.assert_array_equal(_refine_samples(starfish, starfish.n_vertices + 5, 0),
+                                  np.arange(starfish.n_vertices))
+    part = _refine_samples(starfish, 50, 0)
+    np.testing.assert_array_equal(part, np.sort(rf.farthest_point_sampling(starfish.vertices, 50, 0)))
+
+
 def test_desc_weights_favour_the_weighted_descriptor(starfish, starfish_copy):
     copy, perm = starfish_copy
     ev1, ph1, m1 = _basis(starfish, 30)

@@ -561,6 +561,8 @@ def _refine_samples(shape: Shape, n: int, seed: int) -> np.ndarray:
     """Euclidean farthest-point samples of a shape, computed once per (n, seed) and kept on it."""
     from .spectral.refine import farthest_point_sampling
 
+    if n >= shape.n_vertices:  # every vertex: the sorted sample is known without the O(n^2) loop
+        return np.arange(shape.n_vertices, dtype=np.int64)
     return shape.memo("refine_samples", (n, seed), lambda: np.sort(farthest_point_sampling(shape.vertices, n, seed)))
 
 
