@@ -19,6 +19,7 @@ disposes (it compares the maps each hypothesis leads to, and "no landmarks").
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from itertools import combinations, permutations
 
 import numpy as np
@@ -141,13 +142,18 @@ DEFAULT_WEIGHTS = {"orientation": 1.0, "descriptor": 1.5, "geodesic": 2.0, "scor
 SYMMETRY_ASSIGNMENTS = 8
 
 
+@lru_cache(maxsize=32)
 def _assignments(na: int, nb: int, p: int):
-    """All injective assignments of p of A's slots to p of B's slots, shape (h, p, 2)."""
-    rows = []
-    for sa in combinations(range(na), p):
-        for sb in permutations(range(nb), p):
-            rows.append(np.stack([sa, sb], axis=1))
-    return np.asarray(rows, dtype=np.int64).reshape(-1, p, 2)
+    """All injective assignments of p of A's slots to p of B's slots, shape (h, p, 2), read-only
+    (kept: every match of two 7-candidate sets asks for the same ~90k rows)."""
+    a = np.asarray(list(combinations(range(na), p)), dtype=np.int64).reshape(-1, p)
+    b = np.asarray(list(permutations(range(nb), p)), dtype=np.int64).reshape(-1, p)
+    out = np.empty((len(a), len(b), p, 2), dtype=np.int64)
+    out[..., 0] = a[:, None, :]
+    out[..., 1] = b[None, :, :]
+    out = out.reshape(-1, p, 2)
+    out.flags.writeable = False
+    return out
 
 
 def _orientation_cost(theta_a: np.ndarray, theta_b: np.ndarray, sign: float = 1.0) -> np.ndarray:
@@ -211,21 +217,25 @@ def match_candidates(
     na, nb = len(ca.indices), len(cb.indices)
     if min(na, nb) < min_pairs:
         return []
-    found = []
+    found = []  # (cost, size index, row): the cue dicts are only built for the kept hypotheses
+    scored = []
     for p in range(min_pairs, min(max_pairs, na, nb) + 1):
         slots = _assignments(na, nb, p)
         cost, cues = score_assignments(ca, cb, slots, weights)
-        keep = np.argsort(cost)[: 50 * top]
-        for h in keep:
-            found.append((float(cost[h]), slots[h], {k: float(v[h]) for k, v in cues.items()}))
+        scored.append((slots, cues))
+        found.extend((float(cost[h]), len(scored) - 1, int(h)) for h in np.argsort(cost)[: 50 * top])
     found.sort(key=lambda t: t[0])
     out: list[MatchHypothesis] = []
-    for cost, sl, cues in found:
-        pair_set = {tuple(x) for x in sl}
-        if any(pair_set <= {tuple(x) for x in h.slots} or {tuple(x) for x in h.slots} <= pair_set for h in out):
+    kept_sets: list[frozenset] = []
+    for cost, size, h in found:
+        slots, cues = scored[size]
+        sl = np.array(slots[h])
+        pair_set = frozenset(zip(sl[:, 0].tolist(), sl[:, 1].tolist()))
+        if any(pair_set <= k or k <= pair_set for k in kept_sets):
             continue
         pairs = np.stack([ca.indices[sl[:, 0]], cb.indices[sl[:, 1]]], axis=1)
-        out.append(MatchHypothesis(pairs=pairs, slots=sl, cost=cost, cues=cues))
+        out.append(MatchHypothesis(pairs=pairs, slots=sl, cost=cost, cues={k: float(v[h]) for k, v in cues.items()}))
+        kept_sets.append(pair_set)
         if len(out) == top:
             break
     return out
