@@ -111,3 +111,19 @@ def test_symmetric_pairs_find_both_limb_pairs_on_tosca(tosca):
     # the feet candidates sit 0.08-0.1 sqrt(area) from each other's mirror image
     assert landmark_pair_correct(shape, shape, verts, vts, sym, 0.15).all()
     assert len(symmetric_pairs(cands, n_assignments=3)) == 1
+
+
+def test_assignment_table_holds_every_injective_assignment_once():
+    from itertools import combinations, permutations
+    from math import comb, perm
+
+    from ilc.matching import _assignments
+
+    for na, nb, p in ((4, 5, 3), (7, 7, 5), (3, 3, 3)):
+        table = _assignments(na, nb, p)
+        assert table.shape == (comb(na, p) * perm(nb, p), p, 2)
+        rows = {tuple(map(tuple, t)) for t in table.tolist()}
+        assert len(rows) == len(table)
+        expected = {tuple(zip(a, b)) for a in combinations(range(na), p) for b in permutations(range(nb), p)}
+        assert rows == expected
+        assert not table.flags.writeable  # kept and shared between calls
