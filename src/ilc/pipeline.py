@@ -558,7 +558,8 @@ def _init_fmap(target, source, st, ss, pairs, cfg: PipelineConfig, orient_cache:
 
 
 def _refine_samples(shape: Shape, n: int, seed: int) -> np.ndarray:
-    """Euclidean farthest-point samples of a shape, computed once per (n, seed) and kept on it."""
+    """Euclidean farthest-point samples of a shape, sorted, computed once per (n, seed) and kept
+    on it; every vertex where ``n`` is at least the vertex count (a decimated copy)."""
     from .spectral.refine import farthest_point_sampling
 
     if n >= shape.n_vertices:  # every vertex: the sorted sample is known without the O(n^2) loop

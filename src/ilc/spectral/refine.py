@@ -160,8 +160,9 @@ def farthest_point_sampling(points, n_samples: int, seed: int = 0) -> np.ndarray
     out = np.empty(s, dtype=np.int64)
     out[0] = np.random.default_rng(seed).integers(n)
     d = np.einsum("ij,ij->i", X - X[out[0]], X - X[out[0]])
-    # column by column into preallocated buffers: the same sums in the same order as
-    # einsum over rows, 2.5x faster (3000 of 5000 vertices: 0.26 -> 0.09 s), no (n, d) temporaries
+    # squared distances summed coordinate by coordinate into preallocated buffers: no (n, d)
+    # temporary per step, 2.5x faster (3000 of 5000 vertices: 0.26 -> 0.09 s), and the same
+    # samples as the row-wise einsum it replaces (compared on shapes of both collections)
     cols = np.ascontiguousarray(X.T)
     diff = np.empty(n)
     dist = np.empty(n)
