@@ -264,12 +264,14 @@ class PipelineConfig:
     decimated copies, and the chosen map is carried to the full meshes (nearest vertices) and
     refined there: its functional map on ``fine_k0`` eigenfunctions, then ZoomOut to
     ``k_polish`` (``k_final`` without it) in steps of ``fine_step`` (:func:`_fine_map`). Full
-    lists at 1500 (``benchmarks/results/*.coarse.jsonl``): FAUST_r 1.75 (median 1.50; one map
+    lists at 1500, rerun with the current default (``benchmarks/results/*.coarse_sym8.jsonl``):
+    FAUST_r 1.75, TOSCA_r 3.24 (the default 1.58 / 2.60). The first run
+    (``*.coarse.jsonl``, earlier default): FAUST_r 1.75 (median 1.50; one map
     turned round, tr_reg_024 -> tr_reg_043, 49.2; 1.59 / 1.50 at full resolution), TOSCA_r 3.47
     (median 1.90; 2.87 / 1.88): better than full resolution on some hard pairs (dog3 -> dog6
     9.4 -> 1.4, centaur2 -> centaur3 9.3 -> 2.0), worse on more (david1 -> david6 2.3 -> 20.0,
     dog5 -> dog8 2.0 -> 17.9): the maps without landmarks are worse on the copies (TOSCA_r 5.50
-    -> 7.50), so the copies are an option for speed (~2.5x, ``benchmarks/correspondence_speed.py``),
+    -> 7.50), so the copies are an option for speed (~2.6x, ``benchmarks/correspondence_speed.py``),
     not the default. A first run with the
     decimator at its default aggressiveness left holes (Euler characteristic -2 on FAUST_r
     shapes) and turned tr_reg_033 -> tr_reg_038 wrong (1.79 -> 24.28); with aggressiveness 3 but
@@ -353,7 +355,7 @@ FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None
 #: reverse check, which costs little there and keeps most bodies from being turned round on the
 #: copies. Full lists (``benchmarks/results/*.coarse_fast_sym8.jsonl``): FAUST_r 1.71, TOSCA_r 3.28
 #: (3.49 with the previous 3 self-assignments for the symmetric pairs, ``*.coarse_fast_1000.jsonl``;
-#: ``--coarse``: 1.75 / 3.47 with those; the default 1.58 / 2.60), 1.7-1.8x pyFM's speed
+#: ``--coarse``: 1.75 / 3.24, ``*.coarse_sym8.jsonl``; the default 1.58 / 2.60), 2.0x pyFM's speed
 #: (``benchmarks/correspondence_speed.py``). The same at 1500 vertices (``*.coarse_fast_rev.jsonl``):
 #: 2.05 / 3.55 (two FAUST_r maps turned round, right at 1000; TOSCA_r 25 maps better by > 0.5 at 1000,
 #: 36 worse: a draw), ~1.5x the time a pair; at 1500 without the reverse check (``FAST`` plus

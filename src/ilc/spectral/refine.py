@@ -158,16 +158,16 @@ def farthest_point_sampling(points, n_samples: int, seed: int = 0) -> np.ndarray
     if s < 1:
         raise InvalidArgumentError(f"n_samples must be >= 1, got {n_samples}")
     out = np.empty(s, dtype=np.int64)
-    out[0] = np.random.default_rng(seed).integers(n)
-    d = np.einsum("ij,ij->i", X - X[out[0]], X - X[out[0]])
     # squared distances summed coordinate by coordinate into preallocated buffers: no (n, d)
     # temporary per step, 2.5x faster (3000 of 5000 vertices: 0.26 -> 0.09 s), and the same
-    # samples as the row-wise einsum it replaces (compared on shapes of both collections)
+    # samples as the row-wise einsum it replaced (compared on shapes of both collections)
     cols = np.ascontiguousarray(X.T)
+    d = np.full(n, np.inf)
     diff = np.empty(n)
     dist = np.empty(n)
-    for i in range(1, s):
-        out[i] = int(np.argmax(d))
+    first = np.random.default_rng(seed).integers(n)
+    for i in range(s):
+        out[i] = first if i == 0 else int(np.argmax(d))
         x = X[out[i]]
         np.subtract(cols[0], x[0], out=dist)
         np.multiply(dist, dist, out=dist)
