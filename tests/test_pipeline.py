@@ -180,6 +180,8 @@ def test_bad_arguments(example):
         correspond(a, b, landmarks=np.array([[0, b.n_vertices + 5]]))
     with pytest.raises(InvalidArgumentError):
         correspond(a, b, method="hkm", landmarks="none")
+    with pytest.raises(InvalidArgumentError):
+        correspond(a, b, config=PipelineConfig(polish="magic"))
 
 
 @pytest.mark.parametrize("pair", [("tr_reg_002", "tr_reg_003"), ("tr_reg_042", "tr_reg_048")])

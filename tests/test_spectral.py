@@ -257,6 +257,42 @@ def test_icp_and_zoomout_recover_a_perturbed_identity(starfish):
         rf.zoomout(C0, ph, ph, m, 60)  # more eigenvectors than given
 
 
+def test_bijective_zoomout_recovers_both_maps_of_a_relabelled_scaled_copy(starfish, starfish_copy):
+    copy, perm = starfish_copy  # copy vertex y is starfish vertex perm[y]; area x 2.25
+    inv = np.argsort(perm)
+    _, ph1, m1 = _basis(starfish, 40)
+    _, ph2, m2 = _basis(copy, 40)
+    C_true = cv.fmap_from_pointmap(perm, ph1, ph2, m2, 15, 15)
+    rng = np.random.default_rng(0)
+    C0 = C_true + 0.08 * np.abs(C_true[0, 0]) * rng.standard_normal((15, 15))
+    start = np.mean(cv.pointmap_from_fmap(C0, ph1, ph2) == perm)
+    C12, C21, p21, p12 = rf.bijective_zoomout(C0, ph1, ph2, m1, m2, 40, step=5)
+    assert C12.shape == (40, 40) and C21.shape == (40, 40)
+    assert np.mean(p21 == perm) > max(start, 0.95) and np.mean(p12 == inv) > 0.95
+    # both maps are in the bases as given: C21 ~ C12^T / (area2 / area1), constants to constants
+    assert np.isclose(C12[0, 0] ** 2, 2.25, rtol=1e-3) and np.isclose(C21[0, 0] ** 2, 1 / 2.25, rtol=1e-3)
+    assert np.abs(C21 - C12.T / 2.25).max() < 0.05 * np.abs(C21[0, 0])
+    # sampled iterations (every third vertex of each shape), final maps on every vertex
+    _, _, q21, q12 = rf.bijective_zoomout(C0, ph1, ph2, m1, m2, 40, step=5,
+                                          samples1=np.arange(0, starfish.n_vertices, 3),
+                                          samples2=np.arange(1, copy.n_vertices, 3))
+    assert len(q21) == copy.n_vertices and len(q12) == starfish.n_vertices
+    assert np.mean(q21 == perm) > 0.9 and np.mean(q12 == inv) > 0.9
+
+
+def test_bijective_zoomout_arguments_checked(starfish):
+    _, ph, m = _basis(starfish, 30)
+    C0 = np.eye(10)
+    with pytest.raises(InvalidArgumentError):
+        rf.bijective_zoomout(C0, ph, ph, m, m, 40)  # more eigenvectors than given
+    with pytest.raises(InvalidArgumentError):
+        rf.bijective_zoomout(C0, ph, ph, m, m, 20, C21=np.eye(12))
+    with pytest.raises(InvalidArgumentError):
+        rf.bijective_zoomout(C0, ph, ph, m, m, 20, samples1=[0, starfish.n_vertices])
+    with pytest.raises(InvalidArgumentError):
+        rf.bijective_zoomout(C0, ph, ph, m, m, 20, samples2=np.arange(5))  # too few to fit 20
+
+
 # ------------------------------------------------------------------ operators
 def test_face_gradient_of_a_linear_function():
     v, f = grid(9, 2.0)

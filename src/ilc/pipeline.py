@@ -65,6 +65,8 @@ METHODS = ("zoomout", "fast_zoomout", "icp", "fmap", "hkm")
 #: its maps live on 20 eigenfunctions, and the reverse map turned round there scored lower in
 #: 18 of the first 18 TOSCA_r pairs (3 worse by > 0.5, 1 better; scratch), a bias, not a choice
 REVERSIBLE = ("zoomout", "fast_zoomout")
+#: Polishes of the kept map (``PipelineConfig.polish``).
+POLISHES = ("zoomout", "bijective")
 ENERGY_KEYS = ("energy", "distortion", "flipped", "uncovered", "descriptor", "curvature")
 
 
@@ -189,6 +191,18 @@ class PipelineConfig:
     2.95 on TOSCA_r at 130 / 150 / 200, 19 of 20 and 19 of 21 pairs better at 150, for ~0.45 s
     of ZoomOut and ~0.8 s more for the larger eigenbases per pair (1.0 / 1.9 s at 200).
     None: no polish (the maps of ``k_final``).
+    ``polish``: "zoomout" (default) continues the kept map's ZoomOut; "bijective" runs
+    :func:`ilc.spectral.refine.bijective_zoomout` instead (both directions at once, each point
+    map pulled towards the inverse of the other; the reverse map starts from the adjoint, the
+    iterations on ``refine_samples`` farthest-point samples of each shape). Measured with the
+    default otherwise (``benchmarks/correspondence.py --collection TOSCA_r --every 10 --modes
+    auto --set 'polish="bijective"'``, ``benchmarks/results/TOSCA_r.polish_bijective*_partial.jsonl``,
+    stopped early): to 150 on 11 pairs mean error x100 7.09 -> 7.08, 23.9 -> 27.3 s a pair; to
+    200 (``--set k_polish=200``) on 26 pairs 4.10 -> 4.08 (the 22 maps below 5 1.98 -> 1.96, 8
+    better and 3 worse by > 0.05, none by > 0.5), 24.7 -> 37.2 s. Started from the default's
+    final maps (scratch, 16 TOSCA_r pairs) it gained more (2.65 -> 2.55 going 150 -> 200), but
+    in the pipeline the polish starts at ``k_final`` and most TOSCA_r maps are the reverse
+    run's, turned round through the functional map. Off: too little for its time.
     ``refine_target_samples``: the sampled ZoomOut iterations of the refinement match the
     ``refine_samples`` source samples to this many farthest-point target samples instead of
     every target vertex (the final map uses every vertex); None: every vertex.
@@ -287,6 +301,7 @@ class PipelineConfig:
     k_verify: int = 50
     k_final: int = 100
     k_polish: int | None = 150
+    polish: str = "zoomout"
     zoomout_step: int = 5
     verify_samples: int = 1000
     verify_fps: bool = False
@@ -1024,8 +1039,26 @@ def _polish(source: Shape, target: Shape, C, method: str, source_mass, seed: int
     k = min(cfg.k_polish, source.n_vertices - 1, target.n_vertices - 1)
     _, et = target.eigenbasis(k)
     _, es = source.eigenbasis(k)
+    if cfg.polish == "bijective":
+        return _bijective_to(source, target, C, et, es, k, seed, cfg,
+                             sampled=cfg.sampled_refine or method == "fast_zoomout")
     return _zoomout_to(source, target, C, et, es, source_mass, k, seed, cfg,
                        sampled=cfg.sampled_refine or method == "fast_zoomout")
+
+
+def _bijective_to(source: Shape, target: Shape, C, target_evecs, source_evecs, k: int, seed: int,
+                  cfg: PipelineConfig, sampled: bool):
+    """:func:`ilc.spectral.refine.bijective_zoomout` from ``C`` to ``k`` eigenfunctions, the
+    reverse map started from the adjoint; the iterations see ``refine_samples`` farthest-point
+    samples of each shape where ``sampled``, the final map every vertex."""
+    from .spectral.refine import bijective_zoomout
+
+    rows_t = _refine_samples(target, cfg.refine_samples, seed) if sampled else None
+    rows_s = _refine_samples(source, cfg.refine_samples, seed) if sampled else None
+    C_st, _, p2p_st, _ = bijective_zoomout(C, target_evecs, source_evecs, target.laplacian[1],
+                                           source.laplacian[1], k, step=cfg.zoomout_step,
+                                           samples1=rows_t, samples2=rows_s)
+    return C_st, p2p_st
 
 
 def _refine_config(cfg: PipelineConfig, selection: Selection) -> PipelineConfig:
@@ -1412,6 +1445,8 @@ def correspond(
         (``Correspondence.resolution``).
     """
     cfg = config or PipelineConfig()
+    if cfg.polish not in POLISHES:
+        raise InvalidArgumentError(f"polish must be one of {', '.join(POLISHES)}, got {cfg.polish!r}")
     if method not in METHODS:
         raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     timer = _Timer()

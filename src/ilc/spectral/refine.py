@@ -11,13 +11,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InvalidArgumentError
-from .convert import area_ratio, fmap_from_pointmap, nearest_neighbors, pointmap_from_fmap
+from .convert import area_ratio, basis_area, fmap_from_pointmap, nearest_neighbors, pointmap_from_fmap
 from .descriptors import heat_kernel_maps, relative_times
 
 __all__ = [
     "icp_refine",
     "zoomout",
     "fast_zoomout",
+    "bijective_zoomout",
     "farthest_point_sampling",
     "hkm_pointmap",
 ]
@@ -252,6 +253,123 @@ def fast_zoomout(
         p2p = pointmap_from_fmap(C, e1, e2)  # (s,) indices into e1 rows
         C = fmap_from_pointmap(p2p, e1, e2, None, m1, m2)
     return C, pointmap_from_fmap(C, evecs1, evecs2)
+
+
+def _unit_area_scale(evecs) -> float:
+    """``sqrt(area)`` from a constant first eigenvector (1 if it is not constant): the factor
+    that makes the basis orthonormal for the unit-area mass."""
+    a = basis_area(evecs)
+    return 1.0 if a is None else float(np.sqrt(a))
+
+
+def _sample_rows(samples, n: int, k: int, name: str):
+    if samples is None:
+        return None
+    rows = np.unique(np.asarray(samples, dtype=np.int64))
+    if rows.size and (rows.min() < 0 or rows.max() >= n):
+        raise InvalidArgumentError(f"{name} must be vertex indices in [0, {n})")
+    if len(rows) < k:
+        raise InvalidArgumentError(f"{len(rows)} {name} cannot fit a map with {k} functions")
+    return rows
+
+
+def bijective_zoomout(C12, evecs1, evecs2, M1, M2, k_final, step=1, C21=None, samples1=None, samples2=None):
+    """ZoomOut of both directions at once, each point map pulled towards the inverse of the other.
+
+    The maps ``p2p_21`` (shape 2 -> 1) and ``p2p_12`` are nearest neighbours in one joint
+    embedding of unit-area bases (``Phi_i`` scaled by ``sqrt(area_i)``)::
+
+        G1 = [Phi1 C12^T, Phi1]      (n1, k2 + k1)
+        G2 = [Phi2, Phi2 C21^T]      (n2, k2 + k1)
+
+    ``p2p_21[y] = argmin_x |G2[y] - G1[x]|^2``: the first block is ZoomOut's own term, the
+    second asks ``x`` to be where ``p2p_12`` would send ``y`` back, i.e. that
+    ``p2p_12(p2p_21(y)) = y`` (the bijectivity term of discrete functional-map optimisation,
+    Ren et al. 2021, written here as one stacked search); ``p2p_12`` is the same search the
+    other way. Then both maps grow by ``step`` (``C12 = Phi2^T M2 Phi1[p2p_21]``,
+    ``C21 = Phi1^T M1 Phi2[p2p_12]``), as in :func:`zoomout`. A map that plain ZoomOut would
+    leave folding two regions onto one is pushed apart by the other direction.
+
+    Parameters
+    ----------
+    C12 : (k2, k1) array
+        Initial map (functions on 1 -> functions on 2; ``Phi2 C12 ~ Phi1[p2p_21]``).
+    evecs1 : (n1, >=k1_final) array
+    evecs2 : (n2, >=k2_final) array
+    M1, M2 : sparse mass matrices or (n,) vertex areas
+        Used by the projections when the iterations see every vertex.
+    k_final : int or (k1, k2)
+    step : int or (int, int)
+    C21 : (k1, k2) array, optional
+        Initial map of the other direction; default the adjoint ``C12^T / r``,
+        ``r = area2 / area1`` (exact for a scaled isometry).
+    samples1, samples2 : int arrays, optional
+        Vertices whose images the iterations compute (the other shape's every vertex is a
+        candidate); the maps are then fitted by least squares on those rows, as in
+        :func:`fast_zoomout`. The final maps cover every vertex.
+
+    Returns
+    -------
+    C12 : (k2_final, k1_final) float64
+    C21 : (k1_final, k2_final) float64
+    p2p_21 : (n2,) int64
+    p2p_12 : (n1,) int64
+    """
+    C = np.asarray(C12, dtype=np.float64)
+    k2, k1 = C.shape
+    kf = _pair(k_final, "k_final")
+    _check_sizes(kf, evecs1, evecs2)
+    s1, s2 = _unit_area_scale(evecs1), _unit_area_scale(evecs2)
+    # unit-area bases: C~12 = (s1 / s2) C12, C~21 = (s2 / s1) C21; for an isometry C~21 = C~12^T
+    Ct12 = (s1 / s2) * C
+    if C21 is None:
+        Ct21 = Ct12.T.copy()
+    else:
+        Ct21 = (s2 / s1) * np.asarray(C21, dtype=np.float64)
+        if Ct21.shape != (k1, k2):
+            raise InvalidArgumentError(f"C21 must be ({k1}, {k2}) to match C12, got {Ct21.shape}")
+    n1, n2 = evecs1.shape[0], evecs2.shape[0]
+    rows1 = _sample_rows(samples1, n1, kf[0], "samples1")
+    rows2 = _sample_rows(samples2, n2, kf[1], "samples2")
+    phi1 = s1 * np.asarray(evecs1[:, : kf[0]], dtype=np.float64)
+    phi2 = s2 * np.asarray(evecs2[:, : kf[1]], dtype=np.float64)
+    m1 = None if rows1 is not None else _unit_mass(M1, n1)
+    m2 = None if rows2 is not None else _unit_mass(M2, n2)
+
+    def embeddings(A12, A21):
+        b2, b1 = A12.shape
+        g1 = np.hstack([phi1[:, :b1] @ A12.T, phi1[:, :b1]])
+        g2 = np.hstack([phi2[:, :b2], phi2[:, :b2] @ A21.T])
+        return g1, g2
+
+    def fit(p2p, phi_from, phi_to, rows, mass, a, b):
+        # C (b, a): functions on the "from" shape of p2p's values -> the "to" shape
+        if rows is None:
+            return fmap_from_pointmap(p2p, phi_from, phi_to, mass, a, b)
+        return fmap_from_pointmap(p2p, phi_from, phi_to[rows], None, a, b)
+
+    for a1, a2 in _schedule((k1, k2), kf, _pair(step, "step")):
+        g1, g2 = embeddings(Ct12, Ct21)
+        q2 = g2 if rows2 is None else g2[rows2]
+        q1 = g1 if rows1 is None else g1[rows1]
+        p21 = nearest_neighbors(g1, q2)
+        p12 = nearest_neighbors(g2, q1)
+        Ct12 = fit(p21, phi1, phi2, rows2, m2, a1, a2)
+        Ct21 = fit(p12, phi2, phi1, rows1, m1, a2, a1)
+    g1, g2 = embeddings(Ct12, Ct21)
+    p2p_21 = nearest_neighbors(g1, g2)
+    p2p_12 = nearest_neighbors(g2, g1)
+    return (s2 / s1) * Ct12, (s1 / s2) * Ct21, p2p_21, p2p_12
+
+
+def _unit_mass(M, n: int) -> np.ndarray:
+    """Vertex areas of ``M`` scaled to total 1."""
+    import scipy.sparse as sp
+
+    m = np.asarray(M.diagonal() if sp.issparse(M) else M, dtype=np.float64).ravel()
+    if m.shape[0] != n:
+        raise InvalidArgumentError(f"mass has {m.shape[0]} entries, the basis {n} rows")
+    return m / m.sum()
 
 
 def hkm_pointmap(
