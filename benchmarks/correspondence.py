@@ -225,7 +225,7 @@ def close_calls(auto, margin: float = 0.05, share: float = 0.2):
           f"{err[~flag].mean() if (~flag).any() else float('nan'):.2f} not")
 
 
-def report(paths):
+def _merged(paths) -> dict:
     # records of the same pair from several files are merged, later files winning per method
     # (a rerun of one landmark mode over an older full run)
     merged: dict = {}
@@ -234,7 +234,33 @@ def report(paths):
             if line.strip():
                 r = json.loads(line)
                 merged.setdefault(tuple(r["pair"]), {"pair": r["pair"], "methods": {}})["methods"].update(r["methods"])
-    recs = list(merged.values())
+    return merged
+
+
+def versus(paths, sample_path):
+    """A sample run (e.g. one ``--set`` on ``--every 10``) against the merged records of the same
+    pairs, method by method: mean error, maps better / worse by > 0.05 and > 0.5, seconds."""
+    base, new = _merged(paths), _merged([sample_path])
+    print(f"{sample_path} against the merged records, on its own pairs")
+    print("(better / worse: maps with a lower / higher error by more than 0.05 and 0.5)")
+    print(f"{'method':<24}{'pairs':>6}{'before':>8}{'after':>8}{'better':>7}{'worse':>7}{'better':>7}{'worse':>7}"
+          f"{'s before':>10}{'s after':>9}")
+    for k in sorted({k for r in new.values() for k in r["methods"]}):
+        both = [(base[p]["methods"][k], r["methods"][k]) for p, r in new.items()
+                if k in r["methods"] and p in base and k in base[p]["methods"]]
+        if not both:
+            continue
+        a = np.array([x["error"] for x, _ in both])
+        b = np.array([y["error"] for _, y in both])
+        sa = np.mean([x["seconds"] for x, _ in both])
+        sb = np.mean([y["seconds"] for _, y in both])
+        print(f"{k:<24}{len(both):>6}{a.mean():>8.3f}{b.mean():>8.3f}{int((b < a - 0.05).sum()):>7}"
+              f"{int((b > a + 0.05).sum()):>7}{int((b < a - 0.5).sum()):>7}{int((b > a + 0.5).sum()):>7}"
+              f"{sa:>10.1f}{sb:>9.1f}")
+
+
+def report(paths):
+    recs = list(_merged(paths).values())
     if not recs:
         print("no results")
         return
@@ -314,6 +340,8 @@ def main():
     ap.add_argument("--pyfm-every", type=int, default=1, help="run pyFM on every k-th pair only (it is slow)")
     ap.add_argument("--out", default=None)
     ap.add_argument("--report", nargs="*", default=None)
+    ap.add_argument("--versus", default=None, metavar="FILE",
+                    help="with --report: compare this run's pairs with the merged records of the same pairs")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a PipelineConfig field, e.g. --set symmetry_swaps=0")
     ap.add_argument("--refines", default=",".join(REFINES),
@@ -322,7 +350,10 @@ def main():
                     help="landmark modes to run, comma-separated (none,rank,auto)")
     args = ap.parse_args()
     if args.report is not None:
-        report(args.report)
+        if args.versus:
+            versus(args.report, args.versus)
+        else:
+            report(args.report)
         return
     from ilc.datasets import open_collection
 

@@ -195,14 +195,16 @@ class PipelineConfig:
     :func:`ilc.spectral.refine.bijective_zoomout` instead (both directions at once, each point
     map pulled towards the inverse of the other; the reverse map starts from the adjoint, the
     iterations on ``refine_samples`` farthest-point samples of each shape). Measured with the
-    default otherwise (``benchmarks/correspondence.py --collection TOSCA_r --every 10 --modes
-    auto --set 'polish="bijective"'``, ``benchmarks/results/TOSCA_r.polish_bijective*_partial.jsonl``,
-    stopped early): to 150 on 11 pairs mean error x100 7.09 -> 7.08, 23.9 -> 27.3 s a pair; to
-    200 (``--set k_polish=200``) on 26 pairs 4.10 -> 4.08 (the 22 maps below 5 1.98 -> 1.96, 8
-    better and 3 worse by > 0.05, none by > 0.5), 24.7 -> 37.2 s. Started from the default's
-    final maps (scratch, 16 TOSCA_r pairs) it gained more (2.65 -> 2.55 going 150 -> 200), but
-    in the pipeline the polish starts at ``k_final`` and most TOSCA_r maps are the reverse
-    run's, turned round through the functional map. Off: too little for its time.
+    default otherwise on every 10th TOSCA_r pair (29; ``benchmarks/correspondence.py
+    --collection TOSCA_r --every 10 --modes auto --set 'polish="bijective"'``,
+    ``benchmarks/results/TOSCA_r.polish_bijective{150,200}.jsonl``, compared with the default's
+    records of the same pairs in ``*.report_polish_bijective.txt``): to 150, mean error x100
+    4.05 -> 4.05 (4 maps better and 4 worse by > 0.05, none by > 0.5), 24.1 -> 27.1 s a pair;
+    to 200 (``--set k_polish=200``) 4.05 -> 4.02 (11 better, 3 worse, none by > 0.5), 24.1 ->
+    37.2 s. Started from the default's final maps (scratch, 16 TOSCA_r pairs) it gained more
+    (2.65 -> 2.55 going 150 -> 200), but in the pipeline the polish starts at ``k_final`` and
+    most TOSCA_r maps are the reverse run's, turned round through the functional map. Off:
+    too little for its time.
     ``refine_target_samples``: the sampled ZoomOut iterations of the refinement match the
     ``refine_samples`` source samples to this many farthest-point target samples instead of
     every target vertex (the final map uses every vertex); None: every vertex.
