@@ -11,7 +11,9 @@ entry ``A:B`` this script prints
   stretched shows here);
 - ``gt5``: the error x100 of the one-way default map (``reverse_check=False``) given the
   source's first 5 landmarks and their ground-truth images as ``landmarks`` (the best the
-  matcher could hand over), and ``none``: the same without landmarks.
+  matcher could hand over), ``gtN``: the same given ``--spread`` ground-truth pairs at random
+  template points (seed 1: spread over the body, not only at its extremities), and ``none``:
+  the same without landmarks.
 
 Usage::
 
@@ -54,12 +56,13 @@ def main(argv=None) -> None:
     ap.add_argument("--collection", default="TOSCA_r", help="a name under the data root, or a path")
     ap.add_argument("--pairs", nargs="+", required=True, metavar="A:B")
     ap.add_argument("--samples", type=int, default=25)
+    ap.add_argument("--spread", type=int, default=10, help="ground-truth pairs at random template points (gtN)")
     ap.add_argument("--no-maps", action="store_true")
     args = ap.parse_args(argv)
 
     col = open_collection(args.collection)
     cfg = PipelineConfig(reverse_check=False)
-    print(f"{'pair':<28} {'gap':>6} {'gap_max':>8} {'gt5':>7} {'none':>7}")
+    print(f"{'pair':<28} {'gap':>6} {'gap_max':>8} {'gt5':>7} {'gt' + str(args.spread):>7} {'none':>7}")
     for pair in args.pairs:
         a, b = pair.split(":")
         sa, sb = col.shape(a), col.shape(b)
@@ -72,8 +75,10 @@ def main(argv=None) -> None:
             nearest = cKDTree(sa.vertices[va]).query(sa.vertices[landmarks])[1]  # template point at each
             pairs = np.c_[landmarks, vb[nearest]]
             given = ilc.correspond(sa, sb, landmarks=pairs, config=cfg)
+            spread = np.random.default_rng(1).choice(len(va), size=args.spread, replace=False)
+            spread_map = ilc.correspond(sa, sb, landmarks=np.c_[va[spread], vb[spread]], config=cfg)
             none = ilc.correspond(sa, sb, landmarks="none", config=cfg)
-            row += f" {100 * map_error(given.point_map, va, gt):7.2f} {100 * map_error(none.point_map, va, gt):7.2f}"
+            row += "".join(f" {100 * map_error(c.point_map, va, gt):7.2f}" for c in (given, spread_map, none))
         print(row, flush=True)
 
 
