@@ -131,6 +131,18 @@ def test_polish_refines_the_chosen_map_only(example, forward, tmp_path_factory):
     assert not np.array_equal(auto.point_map, plain.point_map)
 
 
+def test_bijective_polish_refines_the_chosen_map_only(example, forward, tmp_path_factory):
+    """polish="bijective" polishes the same chosen map (same hypothesis and repairs) to a map of
+    the same size and about the same error as the default polish."""
+    col, a, b = example
+    bij = correspond(a, b, config=PipelineConfig(reverse_check=False, polish="bijective"))
+    assert bij.fmap.shape == forward.fmap.shape == (150, 150)
+    assert bij.hypothesis == forward.hypothesis and bij.repairs == forward.repairs
+    assert not np.array_equal(bij.point_map, forward.point_map)
+    d = tmp_path_factory.mktemp("gtb")
+    assert _map_error(col, bij.point_map, d) <= _map_error(col, forward.point_map, d) + 0.1
+
+
 @pytest.mark.parametrize("remesh", ["decimated", "half-fine"])
 def test_map_across_resolutions(example, remesh, tmp_path_factory):
     """The target at another resolution and connectivity (as in benchmarks/cross_resolution.py):

@@ -291,6 +291,8 @@ def test_bijective_zoomout_arguments_checked(starfish):
         rf.bijective_zoomout(C0, ph, ph, m, m, 20, samples1=[0, starfish.n_vertices])
     with pytest.raises(InvalidArgumentError):
         rf.bijective_zoomout(C0, ph, ph, m, m, 20, samples2=np.arange(5))  # too few to fit 20
+    with pytest.raises(InvalidArgumentError):
+        rf.bijective_zoomout(C0, ph, ph, m[:-1], m, 20)  # mass of another mesh
 
 
 # ------------------------------------------------------------------ operators

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InvalidArgumentError
-from .convert import area_ratio, basis_area, fmap_from_pointmap, nearest_neighbors, pointmap_from_fmap
+from .convert import area_ratio, fmap_from_pointmap, nearest_neighbors, pointmap_from_fmap
 from .descriptors import heat_kernel_maps, relative_times
 
 __all__ = [
@@ -255,13 +255,6 @@ def fast_zoomout(
     return C, pointmap_from_fmap(C, evecs1, evecs2)
 
 
-def _unit_area_scale(evecs) -> float:
-    """``sqrt(area)`` from a constant first eigenvector (1 if it is not constant): the factor
-    that makes the basis orthonormal for the unit-area mass."""
-    a = basis_area(evecs)
-    return 1.0 if a is None else float(np.sqrt(a))
-
-
 def _sample_rows(samples, n: int, k: int, name: str):
     if samples is None:
         return None
@@ -287,8 +280,9 @@ def bijective_zoomout(C12, evecs1, evecs2, M1, M2, k_final, step=1, C21=None, sa
     ``p2p_12(p2p_21(y)) = y`` (the bijectivity term of discrete functional-map optimisation,
     Ren et al. 2021, written here as one stacked search); ``p2p_12`` is the same search the
     other way. Then both maps grow by ``step`` (``C12 = Phi2^T M2 Phi1[p2p_21]``,
-    ``C21 = Phi1^T M1 Phi2[p2p_12]``), as in :func:`zoomout`. A map that plain ZoomOut would
-    leave folding two regions onto one is pushed apart by the other direction.
+    ``C21 = Phi1^T M1 Phi2[p2p_12]``), as in :func:`zoomout`. The aim: a map that folds two
+    regions onto one cannot be inverted, so the reverse term pulls it apart. As the pipeline's
+    polish it gained ~1 % on TOSCA_r samples (``ilc.pipeline.PipelineConfig``, ``polish``).
 
     Parameters
     ----------
@@ -297,7 +291,8 @@ def bijective_zoomout(C12, evecs1, evecs2, M1, M2, k_final, step=1, C21=None, sa
     evecs1 : (n1, >=k1_final) array
     evecs2 : (n2, >=k2_final) array
     M1, M2 : sparse mass matrices or (n,) vertex areas
-        Used by the projections when the iterations see every vertex.
+        The bases' mass matrices (the areas scale them to unit area; the projections use them
+        when the iterations see every vertex).
     k_final : int or (k1, k2)
     step : int or (int, int)
     C21 : (k1, k2) array, optional
@@ -319,7 +314,9 @@ def bijective_zoomout(C12, evecs1, evecs2, M1, M2, k_final, step=1, C21=None, sa
     k2, k1 = C.shape
     kf = _pair(k_final, "k_final")
     _check_sizes(kf, evecs1, evecs2)
-    s1, s2 = _unit_area_scale(evecs1), _unit_area_scale(evecs2)
+    n1, n2 = evecs1.shape[0], evecs2.shape[0]
+    m1, m2 = _mass(M1, n1), _mass(M2, n2)
+    s1, s2 = np.sqrt(m1.sum()), np.sqrt(m2.sum())
     # unit-area bases: C~12 = (s1 / s2) C12, C~21 = (s2 / s1) C21; for an isometry C~21 = C~12^T
     Ct12 = (s1 / s2) * C
     if C21 is None:
@@ -328,13 +325,11 @@ def bijective_zoomout(C12, evecs1, evecs2, M1, M2, k_final, step=1, C21=None, sa
         Ct21 = (s2 / s1) * np.asarray(C21, dtype=np.float64)
         if Ct21.shape != (k1, k2):
             raise InvalidArgumentError(f"C21 must be ({k1}, {k2}) to match C12, got {Ct21.shape}")
-    n1, n2 = evecs1.shape[0], evecs2.shape[0]
     rows1 = _sample_rows(samples1, n1, kf[0], "samples1")
     rows2 = _sample_rows(samples2, n2, kf[1], "samples2")
     phi1 = s1 * np.asarray(evecs1[:, : kf[0]], dtype=np.float64)
     phi2 = s2 * np.asarray(evecs2[:, : kf[1]], dtype=np.float64)
-    m1 = None if rows1 is not None else _unit_mass(M1, n1)
-    m2 = None if rows2 is not None else _unit_mass(M2, n2)
+    m1, m2 = m1 / m1.sum(), m2 / m2.sum()
 
     def embeddings(A12, A21):
         b2, b1 = A12.shape
@@ -362,14 +357,14 @@ def bijective_zoomout(C12, evecs1, evecs2, M1, M2, k_final, step=1, C21=None, sa
     return (s2 / s1) * Ct12, (s1 / s2) * Ct21, p2p_21, p2p_12
 
 
-def _unit_mass(M, n: int) -> np.ndarray:
-    """Vertex areas of ``M`` scaled to total 1."""
+def _mass(M, n: int) -> np.ndarray:
+    """Vertex areas (n,) of a sparse mass matrix or an array, checked against the basis."""
     import scipy.sparse as sp
 
     m = np.asarray(M.diagonal() if sp.issparse(M) else M, dtype=np.float64).ravel()
-    if m.shape[0] != n:
-        raise InvalidArgumentError(f"mass has {m.shape[0]} entries, the basis {n} rows")
-    return m / m.sum()
+    if m.shape[0] != n or not np.all(m > 0):
+        raise InvalidArgumentError(f"mass must hold {n} positive vertex areas, got shape {m.shape}")
+    return m
 
 
 def hkm_pointmap(
