@@ -10,7 +10,8 @@ entry ``A:B`` this script prints
 - ``gap_max``: the largest per-point mean of the same (one region that is glued or
   stretched shows here);
 - ``gt5``: the error x100 of the one-way default map (``reverse_check=False``) given the
-  source's first 5 landmarks and their ground-truth images as ``landmarks`` (the best the
+  source's first 5 landmarks and their ground-truth images (``ilc.evaluation.carry_points``:
+  the image of the template point geodesically nearest) as ``landmarks`` (the best the
   matcher could hand over), ``gtN``: the same given ``--spread`` ground-truth pairs at random
   template points (seed 1: spread over the body, not only at its extremities), and ``none``:
   the same without landmarks.
@@ -45,11 +46,9 @@ def distance_gap(shape_a, shape_b, vts_a, vts_b, samples: int, seed: int = 0) ->
 
 
 def main(argv=None) -> None:
-    from scipy.spatial import cKDTree
-
     import ilc
     from ilc.datasets import open_collection
-    from ilc.evaluation import GroundTruthDistances, map_error
+    from ilc.evaluation import GroundTruthDistances, carry_points, map_error
     from ilc.pipeline import PipelineConfig
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -72,8 +71,7 @@ def main(argv=None) -> None:
         if not args.no_maps:
             gt = GroundTruthDistances(sb, vb, f"{args.collection}-{b}")
             landmarks = ilc.ordered_landmarks(sa, n=5).indices
-            nearest = cKDTree(sa.vertices[va]).query(sa.vertices[landmarks])[1]  # template point at each
-            pairs = np.c_[landmarks, vb[nearest]]
+            pairs = np.c_[landmarks, carry_points(sa, va, vb, landmarks)]
             given = ilc.correspond(sa, sb, landmarks=pairs, config=cfg)
             spread = np.random.default_rng(1).choice(len(va), size=args.spread, replace=False)
             spread_map = ilc.correspond(sa, sb, landmarks=np.c_[va[spread], vb[spread]], config=cfg)

@@ -13,6 +13,7 @@ import numpy as np
 from ..errors import InvalidArgumentError
 from .convert import area_ratio, fmap_from_pointmap, nearest_neighbors, pointmap_from_fmap
 from .descriptors import heat_kernel_maps, relative_times
+from .fmap import _mass_diag
 
 __all__ = [
     "icp_refine",
@@ -236,16 +237,11 @@ def fast_zoomout(
     kf = _pair(k_final, "k_final")
     _check_sizes(kf, evecs1, evecs2)
     n2 = evecs2.shape[0]
-    if samples is not None:
-        sub2 = np.unique(np.asarray(samples, dtype=np.int64))
-    elif vertices2 is not None:
-        sub2 = np.sort(farthest_point_sampling(vertices2, n_samples, seed))
-    else:
-        sub2 = np.sort(np.random.default_rng(seed).choice(n2, size=min(int(n_samples), n2), replace=False))
-    if len(sub2) < kf[1]:
-        raise InvalidArgumentError(f"{len(sub2)} samples cannot fit a map with {kf[1]} target functions")
-    if sub2.min() < 0 or sub2.max() >= n2:
-        raise InvalidArgumentError("samples must be target vertex indices")
+    if samples is None and vertices2 is not None:
+        samples = farthest_point_sampling(vertices2, n_samples, seed)
+    elif samples is None:
+        samples = np.random.default_rng(seed).choice(n2, size=min(int(n_samples), n2), replace=False)
+    sub2 = _sample_rows(samples, n2, kf[1], "samples")
     e2 = np.ascontiguousarray(evecs2[sub2, : kf[1]])
     rows1 = slice(None) if source_samples is None else np.asarray(source_samples, dtype=np.int64)
     e1 = np.ascontiguousarray(evecs1[rows1, : kf[0]])
@@ -256,6 +252,8 @@ def fast_zoomout(
 
 
 def _sample_rows(samples, n: int, k: int, name: str):
+    """Sorted distinct vertex indices of a sample (None passes through), checked: in range and
+    at least ``k`` of them, the functions a least-squares fit on those rows determines."""
     if samples is None:
         return None
     rows = np.unique(np.asarray(samples, dtype=np.int64))
@@ -358,12 +356,10 @@ def bijective_zoomout(C12, evecs1, evecs2, M1, M2, k_final, step=1, C21=None, sa
 
 
 def _mass(M, n: int) -> np.ndarray:
-    """Vertex areas (n,) of a sparse mass matrix or an array, checked against the basis."""
-    import scipy.sparse as sp
-
-    m = np.asarray(M.diagonal() if sp.issparse(M) else M, dtype=np.float64).ravel()
-    if m.shape[0] != n or not np.all(m > 0):
-        raise InvalidArgumentError(f"mass must hold {n} positive vertex areas, got shape {m.shape}")
+    """Vertex areas (n,) of a mass matrix or an array (:func:`ilc.spectral.fmap._mass_diag`), positive."""
+    m = _mass_diag(M, n)
+    if not np.all(m > 0):
+        raise InvalidArgumentError("mass must hold positive vertex areas")
     return m
 
 
