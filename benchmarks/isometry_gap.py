@@ -14,7 +14,8 @@ entry ``A:B`` this script prints
   the image of the template point geodesically nearest) as ``landmarks`` (the best the
   matcher could hand over), ``gtN``: the same given ``--spread`` ground-truth pairs at random
   template points (seed 1: spread over the body, not only at its extremities), and ``none``:
-  the same without landmarks.
+  the same without landmarks. ``--set KEY=VALUE`` (repeatable, JSON values) changes the
+  ``PipelineConfig`` of all three maps (e.g. ``--set landmark_weight=1``).
 
 Usage::
 
@@ -27,6 +28,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import json
 import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -57,10 +59,13 @@ def main(argv=None) -> None:
     ap.add_argument("--samples", type=int, default=25)
     ap.add_argument("--spread", type=int, default=10, help="ground-truth pairs at random template points (gtN)")
     ap.add_argument("--no-maps", action="store_true")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="PipelineConfig field for the maps (JSON value), repeatable")
     args = ap.parse_args(argv)
 
     col = open_collection(args.collection)
-    cfg = PipelineConfig(reverse_check=False)
+    overrides = {key: json.loads(value) for key, _, value in (item.partition("=") for item in args.set)}
+    cfg = PipelineConfig(**{"reverse_check": False, **overrides})
     print(f"{'pair':<28} {'gap':>6} {'gap_max':>8} {'gt5':>7} {'gt' + str(args.spread):>7} {'none':>7}")
     for pair in args.pairs:
         a, b = pair.split(":")
