@@ -297,6 +297,22 @@ class PipelineConfig:
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
+    ``landmark_weight``: weight of each heat-kernel-map column at the landmarks in the 20x20
+    map's descriptor term (the WKS columns have weight 1). The first value, 10, was never
+    measured; given 5 ground-truth landmarks (``benchmarks/isometry_gap.py``, its ``gt5``
+    column; ``benchmarks/results/isometry_gap_TOSCA_r{_lw10,,_lw1}.txt``) the maps of the hard
+    TOSCA_r pairs follow the landmarks too closely on shapes that are not quite isometric
+    (victoria2 -> victoria21 13.2 at 10, 8.8 at 5, 10.9 at 1; victoria10 -> victoria21 24.0 /
+    20.7 / 6.3; victoria0 -> victoria21 23.4 / 21.1 / 7.1). On the full lists with ilc's own landmarks (``--set landmark_weight=5``,
+    ``benchmarks/results/*.auto_lw5.w{0,1}.jsonl``), 5 against 10: TOSCA_r 2.60 -> 2.49 (7 maps
+    better by > 0.5: victoria2 -> victoria21 33.6 -> 7.0, victoria0 -> victoria21 17.4 -> 6.8,
+    dog10 -> dog7 5.4 -> 2.2, cat4 -> cat6 9.5 -> 5.5, ...; 3 worse: dog6 -> dog8 3.0 -> 8.9,
+    centaur2 -> centaur3 9.3 -> 13.9, cat10 -> cat3 6.6 -> 10.9; made worse by landmarks 8 -> 6
+    of 284), FAUST_r 1.58 -> 1.75, all of it one pair: tr_reg_032 -> tr_reg_096 2.25 -> 52.24,
+    the body turned round, a close call both times (its turned-round rival within 0.1 % of the
+    returned map's score at 10, ahead by 0.8 % at 5); without it 1.58 -> 1.58. Samples at 1 and
+    3 (every 10th pair) were no better on TOSCA_r (4.04 / 3.53 against 2.78 at 5 on that
+    sample, 4.05 at 10).
     """
 
     k_init: int = 20
@@ -311,7 +327,7 @@ class PipelineConfig:
     n_wks: int = 100
     wks_stride: int = 5
     hkm_factors: tuple = (0.01, 0.03, 0.1)
-    landmark_weight: float = 10.0
+    landmark_weight: float = 5.0
     w_lap: float = 1e-3
     w_orient: float = 1.0
     w_dcomm: float = 1.0
@@ -372,7 +388,7 @@ FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None
 #: reverse check, which costs little there and keeps most bodies from being turned round on the
 #: copies. Full lists (``benchmarks/results/*.coarse_fast_sym8.jsonl``): FAUST_r 1.71, TOSCA_r 3.28
 #: (3.49 with the previous 3 self-assignments for the symmetric pairs, ``*.coarse_fast_1000.jsonl``;
-#: ``--coarse``: 1.75 / 3.24, ``*.coarse_sym8.jsonl``; the default 1.58 / 2.60), 2.0x pyFM's speed
+#: ``--coarse``: 1.75 / 3.24, ``*.coarse_sym8.jsonl``; the default then 1.58 / 2.60), 1.8-2.0x pyFM's speed
 #: (``benchmarks/correspondence_speed.py``). The same at 1500 vertices (``*.coarse_fast_rev.jsonl``):
 #: 2.05 / 3.55 (two FAUST_r maps turned round, right at 1000; TOSCA_r 25 maps better by > 0.5 at 1000,
 #: 36 worse: a draw), ~1.5x the time a pair; at 1500 without the reverse check (``FAST`` plus
