@@ -209,7 +209,7 @@ def test_verification_rejects_the_turned_round_map(faust, pair, tmp_path_factory
     assert np.isfinite(corr.energy["descriptor"])
 
     old = PipelineConfig(reverse_check=False, descriptor_weight=0.0, curvature_weight=0.0, coverage_weight=0.0, symmetry_swaps=0,
-                         recheck=2, recheck_margin=0.25, relocate_swaps=False, repair_rounds=0)
+                         recheck=2, recheck_margin=0.25, relocate_swaps=False, repair_rounds=0, landmark_weight=10.0)
     turned = correspond(a, b, config=old)
     assert 100 * map_error(turned.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes
 
@@ -247,18 +247,19 @@ def test_repair_fixes_a_limb_sent_to_its_mirror_partner(faust, pair, tmp_path_fa
     partners (error ~55 / ~30 without the swaps; benchmarks/results/FAUST_r.auto_norepair.jsonl):
     the repair round exchanges the landmark images and keeps the better map. Checked with the
     energy the repair was built with (no curvature term, which now gets these two right
-    before any repair) against the configuration before it (no repair, no recheck guard),
-    and the default checked to stay right."""
+    before any repair; the landmark weight of then, 10: at 5 the no-curvature map of
+    tr_reg_057 -> tr_reg_065 needs no repair) against the configuration before it (no repair,
+    no recheck guard), and the default checked to stay right."""
 
     a, b = faust.shape(pair[0]), faust.shape(pair[1])
     gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt5"))
     error = lambda corr: 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt)  # noqa: E731
     assert error(correspond(a, b, config=ONE_WAY)) < 5.0
-    corr = correspond(a, b, config=PipelineConfig(reverse_check=False, curvature_weight=0.0, coverage_weight=0.0))
+    before = dict(reverse_check=False, curvature_weight=0.0, coverage_weight=0.0, landmark_weight=10.0)
+    corr = correspond(a, b, config=PipelineConfig(**before))
     assert corr.repairs and all(r.startswith("swap") for r in corr.repairs)
     assert error(corr) < 5.0
-    plain = correspond(a, b, config=PipelineConfig(reverse_check=False, repair_rounds=0, relocate_swaps=False, curvature_weight=0.0,
-                                                   coverage_weight=0.0, recheck_guard=False))
+    plain = correspond(a, b, config=PipelineConfig(**before, repair_rounds=0, relocate_swaps=False, recheck_guard=False))
     assert not plain.repairs
     assert error(plain) > 20  # the failure it fixes
 
@@ -267,16 +268,36 @@ def test_repair_fixes_a_limb_sent_to_its_mirror_partner(faust, pair, tmp_path_fa
 def test_curvature_term_rejects_the_turned_round_map(faust, pair, tmp_path_factory):
     """Pairs where the body turned round (error ~52) beat the right map on distortion, turned
     triangles and WKS (benchmarks/results/FAUST_r.auto_nocurv.jsonl); the smoothed mean curvature
-    residual of the verification energy must reject it."""
+    residual of the verification energy must reject it. Both maps at the landmark weight the
+    term was measured with (10); at 5 the map without it is right on tr_reg_052 -> tr_reg_087,
+    and tr_reg_032 -> tr_reg_096 is the close call of the test below."""
 
     a, b = faust.shape(pair[0]), faust.shape(pair[1])
     gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt6"))
-    corr = correspond(a, b, config=ONE_WAY)
+    corr = correspond(a, b, config=PipelineConfig(reverse_check=False, landmark_weight=10.0))
     assert np.isfinite(corr.energy["curvature"])
     assert 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt) < 5.0
-    without = correspond(a, b, config=PipelineConfig(reverse_check=False, curvature_weight=0.0, coverage_weight=0.0))
+    without = correspond(a, b, config=PipelineConfig(reverse_check=False, curvature_weight=0.0, coverage_weight=0.0,
+                                                     landmark_weight=10.0))
     assert np.isnan(without.energy["curvature"])
     assert 100 * map_error(without.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes
+
+
+def test_a_close_call_shows_the_right_map_among_the_alternatives(faust, tmp_path_factory):
+    """FAUST_r tr_reg_032 -> tr_reg_096 at the default landmark weight (5): the refined map
+    without landmarks, the body turned round (~52), wins the recheck by < 1 % of the score
+    (benchmarks/results/FAUST_r.auto_lw5.w*.jsonl; at 10 the forward map was right). The
+    failure is not hidden: the right map is the first alternative, scored within 2 % and
+    sending most vertices elsewhere, and its map is returned in ``alternative_maps``."""
+
+    a, b = faust.shape("tr_reg_032"), faust.shape("tr_reg_096")
+    gt = GroundTruthDistances(b, faust.correspondence("tr_reg_096"), "test-tr_reg_096", tmp_path_factory.mktemp("gt6b"))
+    error = lambda point_map: 100 * map_error(point_map, faust.correspondence("tr_reg_032"), gt)  # noqa: E731
+    corr = correspond(a, b, config=ONE_WAY)
+    assert corr.hypothesis == "none" and error(corr.point_map) > 40
+    rival = corr.alternatives[0]
+    assert rival["score"] < 1.02 * corr.score and rival["disagreement"] > 0.5
+    assert error(corr.alternative_maps[0][1]) < 5.0
 
 
 @pytest.mark.parametrize("pair", [("michael13", "michael7"), ("michael10", "michael9")])
@@ -317,7 +338,8 @@ def test_coverage_term_keeps_the_map_right_in_every_part(request, collection, pa
 def test_product_gate_verifies_dissimilar_shapes_with_the_product(tosca, pair, tmp_path_factory):
     """Cat pairs whose every cheap map leaves a curvature residual above ``product_gate``: the
     sum kept a map wrong in a part (8.2 / 7.5, benchmarks/results/TOSCA_r.auto_cov.jsonl, no gate); the
-    gate switches the pair to the product energy, which keeps a better one (3.2 / 4.5)."""
+    gate switches the pair to the product energy, which keeps a better one (3.2 / 4.5). The
+    failure is shown at the landmark weight of then (10): at 5 the sum gets cat1 -> cat7 to 4.9."""
 
     a, b = tosca.shape(pair[0]), tosca.shape(pair[1])
     gt = GroundTruthDistances(b, tosca.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt10"))
@@ -327,7 +349,7 @@ def test_product_gate_verifies_dissimilar_shapes_with_the_product(tosca, pair, t
     first = [h["curvature"] for h in corr.hypotheses if not h["name"].startswith("relocated")]
     assert min(first) > PipelineConfig().product_gate  # the hypotheses before the re-placed ones
     assert error(corr) < 5.0
-    without = correspond(a, b, config=PipelineConfig(reverse_check=False, product_gate=None))
+    without = correspond(a, b, config=PipelineConfig(reverse_check=False, product_gate=None, landmark_weight=10.0))
     assert without.energy_form == "sum" and error(without) > 7.0
 
 
