@@ -394,7 +394,9 @@ FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None
 #: 36 worse: a draw), ~1.5x the time a pair; at 1500 without the reverse check (``FAST`` plus
 #: ``coarse_vertices``, ``*.coarse_fast.jsonl``) 2.80 / 3.81, 8 FAUST_r maps turned round or with
 #: limbs exchanged (error 13.7-53.8).
-COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000}
+#: It keeps the previous landmark weight, 10: at the default's 5 (``*.coarse_fast_lw5.jsonl``, every
+#: pair) it was 1.78 / 3.35 against 1.71 / 3.28 (FAUST_r 1 map better by > 0.5, 4 worse; TOSCA_r 9 / 9).
+COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark_weight": 10.0}
 
 
 @dataclass
