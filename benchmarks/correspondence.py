@@ -189,13 +189,13 @@ def worker(args, pairs, out_path):
     cache: dict = {}
     for a, b, run_pyfm_here in pairs:
         rec = evaluate_pair(col, a, b, run_pyfm_here and not args.no_pyfm, cache, tuple(args.modes.split(",")),
-                            _overrides(args.set), tuple(args.refines.split(",")))
+                            parse_overrides(args.set), tuple(args.refines.split(",")))
         with open(out_path, "a") as fh:
             fh.write(json.dumps(rec) + "\n")
         print(a, b, {k: round(v["error"], 2) for k, v in rec["methods"].items()}, flush=True)
 
 
-def _overrides(items) -> dict:
+def parse_overrides(items) -> dict:
     """``["symmetry_swaps=0", ...]`` -> PipelineConfig keyword arguments (values parsed as JSON)."""
     out = {}
     for item in items or []:

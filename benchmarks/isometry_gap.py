@@ -28,7 +28,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -51,6 +50,7 @@ def main(argv=None) -> None:
     import ilc
     from ilc.datasets import open_collection
     from ilc.evaluation import GroundTruthDistances, carry_points, map_error
+    from correspondence import parse_overrides  # benchmarks/ is on sys.path when run as a script
     from ilc.pipeline import PipelineConfig
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -64,8 +64,7 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
 
     col = open_collection(args.collection)
-    overrides = {key: json.loads(value) for key, _, value in (item.partition("=") for item in args.set)}
-    cfg = PipelineConfig(**{"reverse_check": False, **overrides})
+    cfg = PipelineConfig(**{"reverse_check": False, **parse_overrides(args.set)})
     print(f"{'pair':<28} {'gap':>6} {'gap_max':>8} {'gt5':>7} {'gt' + str(args.spread):>7} {'none':>7}")
     for pair in args.pairs:
         a, b = pair.split(":")

@@ -18,6 +18,8 @@ COARSE = {"coarse_vertices": 1500}
 # the reverse run's ~10 s each; the reverse check has tests of its own, and the veto test keeps the
 # default to check that the reverse check does not undo the veto's fixes.
 ONE_WAY = PipelineConfig(reverse_check=False)
+# the landmark weight before the default became 5: the failures some tests show were measured at it
+WEIGHT_10 = {"landmark_weight": 10.0}
 
 
 @pytest.fixture(scope="module")
@@ -209,7 +211,7 @@ def test_verification_rejects_the_turned_round_map(faust, pair, tmp_path_factory
     assert np.isfinite(corr.energy["descriptor"])
 
     old = PipelineConfig(reverse_check=False, descriptor_weight=0.0, curvature_weight=0.0, coverage_weight=0.0, symmetry_swaps=0,
-                         recheck=2, recheck_margin=0.25, relocate_swaps=False, repair_rounds=0, landmark_weight=10.0)
+                         recheck=2, recheck_margin=0.25, relocate_swaps=False, repair_rounds=0, **WEIGHT_10)
     turned = correspond(a, b, config=old)
     assert 100 * map_error(turned.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes
 
@@ -255,7 +257,7 @@ def test_repair_fixes_a_limb_sent_to_its_mirror_partner(faust, pair, tmp_path_fa
     gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt5"))
     error = lambda corr: 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt)  # noqa: E731
     assert error(correspond(a, b, config=ONE_WAY)) < 5.0
-    before = dict(reverse_check=False, curvature_weight=0.0, coverage_weight=0.0, landmark_weight=10.0)
+    before = dict(reverse_check=False, curvature_weight=0.0, coverage_weight=0.0, **WEIGHT_10)
     corr = correspond(a, b, config=PipelineConfig(**before))
     assert corr.repairs and all(r.startswith("swap") for r in corr.repairs)
     assert error(corr) < 5.0
@@ -274,11 +276,10 @@ def test_curvature_term_rejects_the_turned_round_map(faust, pair, tmp_path_facto
 
     a, b = faust.shape(pair[0]), faust.shape(pair[1])
     gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt6"))
-    corr = correspond(a, b, config=PipelineConfig(reverse_check=False, landmark_weight=10.0))
+    corr = correspond(a, b, config=PipelineConfig(reverse_check=False, **WEIGHT_10))
     assert np.isfinite(corr.energy["curvature"])
     assert 100 * map_error(corr.point_map, faust.correspondence(pair[0]), gt) < 5.0
-    without = correspond(a, b, config=PipelineConfig(reverse_check=False, curvature_weight=0.0, coverage_weight=0.0,
-                                                     landmark_weight=10.0))
+    without = correspond(a, b, config=PipelineConfig(reverse_check=False, curvature_weight=0.0, coverage_weight=0.0, **WEIGHT_10))
     assert np.isnan(without.energy["curvature"])
     assert 100 * map_error(without.point_map, faust.correspondence(pair[0]), gt) > 40  # the failure it fixes
 
@@ -349,7 +350,7 @@ def test_product_gate_verifies_dissimilar_shapes_with_the_product(tosca, pair, t
     first = [h["curvature"] for h in corr.hypotheses if not h["name"].startswith("relocated")]
     assert min(first) > PipelineConfig().product_gate  # the hypotheses before the re-placed ones
     assert error(corr) < 5.0
-    without = correspond(a, b, config=PipelineConfig(reverse_check=False, product_gate=None, landmark_weight=10.0))
+    without = correspond(a, b, config=PipelineConfig(reverse_check=False, product_gate=None, **WEIGHT_10))
     assert without.energy_form == "sum" and error(without) > 7.0
 
 

@@ -303,8 +303,9 @@ class PipelineConfig:
     column; ``benchmarks/results/isometry_gap_TOSCA_r{_lw10,,_lw1}.txt``) the maps of the hard
     TOSCA_r pairs follow the landmarks too closely on shapes that are not quite isometric
     (victoria2 -> victoria21 13.2 at 10, 8.8 at 5, 10.9 at 1; victoria10 -> victoria21 24.0 /
-    20.7 / 6.3; victoria0 -> victoria21 23.4 / 21.1 / 7.1). On the full lists with ilc's own landmarks (``--set landmark_weight=5``,
-    ``benchmarks/results/*.auto_lw5.w{0,1}.jsonl``), 5 against 10: TOSCA_r 2.60 -> 2.49 (7 maps
+    20.7 / 6.3; victoria0 -> victoria21 23.4 / 21.1 / 7.1). On the full lists with ilc's own
+    landmarks (``--set landmark_weight=5``, ``benchmarks/results/*.auto_lw5.w{0,1}.jsonl``), 5
+    against 10: TOSCA_r 2.60 -> 2.49 (7 maps
     better by > 0.5: victoria2 -> victoria21 33.6 -> 7.0, victoria0 -> victoria21 17.4 -> 6.8,
     dog10 -> dog7 5.4 -> 2.2, cat4 -> cat6 9.5 -> 5.5, ...; 3 worse: dog6 -> dog8 3.0 -> 8.9,
     centaur2 -> centaur3 9.3 -> 13.9, cat10 -> cat3 6.6 -> 10.9; made worse by landmarks 8 -> 6
