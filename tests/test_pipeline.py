@@ -395,6 +395,26 @@ def test_no_landmarks_map_is_always_rechecked(tosca, tmp_path_factory):
     assert error(correspond(a, b, config=unchecked)) > 2.5
 
 
+def test_no_landmarks_mode_is_the_none_candidate_of_auto(example, forward):
+    """landmarks="none" runs exactly the "none" hypothesis of auto: the same cheap map (the
+    sampled ZoomOut to k_verify), so refined the same way it gives the same dense map. Before,
+    the single hypothesis was refined from its 20x20 map instead, and a pair where auto kept
+    "none" could count as made worse by landmarks on that difference alone (TOSCA_r dog2 -> dog7:
+    11.19 against 10.45)."""
+
+    from ilc.pipeline import select_hypothesis
+
+    _, a, b = example
+    cfg = PipelineConfig(reverse_check=False)
+    alone = select_hypothesis(a, b, "none", config=cfg)
+    among = select_hypothesis(a, b, "auto", config=cfg)
+    i = [h["name"] for h in among.hypotheses].index("none")
+    assert alone.fmap.shape == (cfg.k_verify, cfg.k_verify)
+    assert np.array_equal(alone.maps[0], among.maps[i])
+    if forward.hypothesis == "none" and not forward.repairs:
+        assert np.array_equal(correspond(a, b, landmarks="none", config=cfg).point_map, forward.point_map)
+
+
 def test_alternatives_show_the_rival_maps(forward):
     """The refined rivals of the kept map come with their scores and how much they disagree
     with it: on the shipped pair the landmark sets converge to the kept map (no landmarks),

@@ -11,7 +11,9 @@ The steps, each timed in ``Correspondence.timings``:
    the pairs the user gives.
 3. For every hypothesis a cheap dense map: functional map (Eq. 1: WKS + heat
    kernel maps at the landmarks, Laplacian commutativity, orientation term),
-   then a sampled ZoomOut to a medium basis.
+   then a sampled ZoomOut to a medium basis. A single hypothesis ("none", "rank",
+   given pairs) takes the same cheap map, so ``landmarks="none"`` is exactly the
+   "none" candidate of ``"auto"``.
 4. Verification without ground truth (:mod:`ilc.verify`): geodesic distortion
    on sample pairs, the share of triangles turned over, the share of the target
    left uncovered, and how well the map carries the wave kernel signatures and the
@@ -693,8 +695,9 @@ class Selection:
 
     Attributes
     ----------
-    fmap : (k, k) float64
-        Functional map of the chosen hypothesis (target -> source functions).
+    fmap : (k_verify, k_verify) float64
+        Functional map of the chosen hypothesis (target -> source functions) after the cheap
+        map's sampled ZoomOut, also where there was a single hypothesis.
     pairs : (p, 2) int64 or None
         Its landmark pairs (source vertex, target vertex).
     name : str
@@ -703,8 +706,8 @@ class Selection:
     hypotheses : list of dict
     source_landmarks, target_candidates : (c,) int64 or None
     spectra : (target spectrum, source spectrum)
-    maps : list of (n_source,) int64 or None
-        The verification map of each hypothesis (for diagnostics).
+    maps : list of (n_source,) int64
+        The cheap (verification) map of each hypothesis (for diagnostics).
     """
 
     fmap: np.ndarray
@@ -787,15 +790,18 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
     def evaluate(name, pairs):
         with timer("init"):
             C = _init_fmap(target, source, st, ss, pairs, cfg, orient_cache)
-        if not verify:
-            nan = float("nan")
-            return {"name": name, "pairs": pairs, "C": C, "p2p": None, "energy": nan, "distortion": nan,
-                    "flipped": nan, "uncovered": nan, "descriptor": nan, "curvature": nan, "score": nan}
         with timer("verification"):
-            # Euclidean farthest-point samples (verify_fps) or a seeded random draw
+            # The cheap map, also where there is nothing to verify: a single hypothesis
+            # ("none", "rank", given pairs) is refined from the same map as that hypothesis
+            # among auto's candidates, so landmarks="none" returns exactly auto's "none" map.
+            # Euclidean farthest-point samples (verify_fps) or a seeded random draw.
             samples = _refine_samples(source, cfg.verify_samples, seed) if cfg.verify_fps else None
             C, p2p = fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_verify, step=cfg.zoomout_step,
                                   n_samples=cfg.verify_samples, seed=seed, samples=samples)
+            if not verify:
+                nan = float("nan")
+                return {"name": name, "pairs": pairs, "C": C, "p2p": p2p, "energy": nan, "distortion": nan,
+                        "flipped": nan, "uncovered": nan, "descriptor": nan, "curvature": nan, "score": nan}
             energy = _energy(source, target, p2p, probe, verify_terms, cfg, cheap=True)
         return {"name": name, "pairs": pairs, "C": C, "p2p": p2p, **energy,
                 "score": _ranking(name, energy, cfg, cheap=True)}
@@ -1447,8 +1453,8 @@ def correspond(
     source, target : Shape
     method : {"zoomout", "fast_zoomout", "icp", "fmap", "hkm"}
         Refinement of the chosen hypothesis: ZoomOut to ``k_final`` (default),
-        the sampled fast ZoomOut, spectral ICP at ``k_init``, none (the
-        functional map's own point map), or direct heat-kernel-map matching
+        the sampled fast ZoomOut, spectral ICP at ``k_verify``, none (the
+        cheap map's own point map, ``k_verify``), or direct heat-kernel-map matching
         from the landmark pairs (paper Eq. 8; needs landmarks).
     landmarks : "auto", "none", "rank" or (p, 2) int array
         "auto": match landmarks and verify (recommended); "none": no
