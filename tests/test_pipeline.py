@@ -77,6 +77,14 @@ def test_coarse_option_chooses_on_decimated_copies_and_refines_on_the_full_meshe
     np.testing.assert_array_equal(corr.landmark_pairs[:, 1], corr.point_map[corr.landmark_pairs[:, 0]])
     d = tmp_path_factory.mktemp("gtc")
     assert _map_error(col, corr.point_map, d) < _map_error(col, auto.point_map, d) + 0.2
+    # the fine ZoomOut's bases are the two-grid ones, kept apart from the exact (cached) basis,
+    # and span what ARPACK's do
+    two_grid = a.__dict__["_memo"]["two_grid_eigenbasis"][(150, ns)]
+    _, exact = a.eigenbasis(150)
+    mass = a.laplacian[1].diagonal()
+    assert two_grid.shape == exact.shape and not np.allclose(np.abs(two_grid), np.abs(exact), atol=1e-6)
+    overlap = np.linalg.svd(exact[:, :100].T @ (mass[:, None] * two_grid[:, :100]), compute_uv=False)
+    assert np.sort(overlap)[5] > 0.99
     given = correspond(a, b, landmarks=corr.landmark_pairs, config=PipelineConfig(**COARSE))
     assert given.hypothesis == "given" and given.resolution == corr.resolution
     assert _map_error(col, given.point_map, d) < 3.0
@@ -196,6 +204,8 @@ def test_bad_arguments(example):
         correspond(a, b, method="hkm", landmarks="none")
     with pytest.raises(InvalidArgumentError):
         correspond(a, b, config=PipelineConfig(polish="magic"))
+    with pytest.raises(InvalidArgumentError):
+        correspond(a, b, config=PipelineConfig(fine_basis="magic", **COARSE))
 
 
 @pytest.mark.parametrize("pair", [("tr_reg_002", "tr_reg_003"), ("tr_reg_042", "tr_reg_048")])

@@ -146,3 +146,50 @@ def test_inward_winding_is_reversed_so_orientation_tests_agree():
     assert "reversed the faces" in inward.cleanup.describe()
     np.testing.assert_allclose(inward.vertex_normals, out.vertex_normals, atol=1e-12)
     assert flipped_fraction(inward, out, np.arange(out.n_vertices)) == 0.0
+
+
+def test_interpolation_matrix_rows_are_weights_and_points_keep_their_values():
+    from ilc.spectral.basis import interpolation_matrix
+
+    rng = np.random.default_rng(0)
+    pts = rng.standard_normal((50, 3))
+    queries = np.vstack([pts[:5], rng.standard_normal((20, 3))])
+    P = interpolation_matrix(pts, queries, n_neighbors=4)
+    assert P.shape == (25, 50) and np.all(P.getnnz(axis=1) == 4) and P.min() >= 0
+    np.testing.assert_allclose(np.asarray(P.sum(axis=1)).ravel(), 1.0)
+    f = rng.standard_normal(50)
+    np.testing.assert_allclose(P[:5] @ f, f[:5], atol=1e-9)  # a query on a point takes its value
+
+
+def test_two_grid_eigenbasis_from_a_coarse_sphere_matches_arpack():
+    """A coarse sphere's eigenvectors interpolated to a finer one and improved by subspace
+    iteration: eigenvalues and the span of the first 16 (the complete multiplets l <= 3) as
+    ARPACK's on the fine mesh; more steps, smaller residual."""
+    from ilc.spectral.basis import interpolation_matrix, refined_eigenbasis
+
+    coarse, fine = Shape(*icosphere(2), name="coarse"), Shape(*icosphere(4), name="fine")
+    L, M = fine.laplacian
+    mass = M.diagonal()
+    ev, V = fine.eigenbasis(25)
+    start = interpolation_matrix(coarse.vertices, fine.vertices) @ coarse.eigenbasis(33)[1]
+    residuals = []
+    for steps in (1, 2, 3):
+        w, X, res = refined_eigenbasis(L, M, start, 25, steps=steps, tol=None)
+        residuals.append(res)
+    assert residuals[0] > residuals[1] > residuals[2]
+    assert X.shape == (fine.n_vertices, 25)
+    np.testing.assert_allclose(X.T @ (mass[:, None] * X), np.eye(25), atol=1e-8)  # M-orthonormal
+    np.testing.assert_allclose(w[1:], ev[1:25], rtol=1e-3)
+    assert w[0] == pytest.approx(0.0, abs=1e-8)
+    overlap = np.linalg.svd(V[:, :16].T @ (mass[:, None] * X[:, :16]), compute_uv=False)
+    assert overlap.min() > 0.999
+    # the start's own Rayleigh-Ritz values (no solve) are far worse: the steps do the work
+    import scipy.linalg as la
+
+    w_start = la.eigh(start.T @ (L @ start), start.T @ (mass[:, None] * start), eigvals_only=True)
+    assert np.max(np.abs(w_start[1:25] - ev[1:25]) / ev[1:25]) > 100 * np.max(np.abs(w[1:] - ev[1:25]) / ev[1:25])
+    # tol: steps are added until the residual is under it (or max_steps)
+    _, _, res_tol = refined_eigenbasis(L, M, start, 25, steps=1, max_steps=3, tol=residuals[1] * 1.0001)
+    assert res_tol <= residuals[1] * 1.0001
+    with pytest.raises(ValueError):
+        refined_eigenbasis(L, M, start, 34)

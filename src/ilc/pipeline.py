@@ -296,6 +296,11 @@ class PipelineConfig:
     the holes left open (34 of 76 TOSCA_r copies), the pairs with such a shape came out at 2.81
     against 1.72 on their first 43. The methods "icp", "fmap" and "hkm" always run at full
     resolution; where the decimation fails the shape is used as given.
+    ``fine_basis``: how the full meshes' eigenbases of that last ZoomOut are computed.
+    "two_grid" (default): the decimated copy's eigenvectors (``1.3 x`` as many, solved once
+    with the copy's own) interpolated to the full mesh and improved by two steps of subspace
+    iteration (:func:`ilc.spectral.basis.refined_eigenbasis`; ARPACK where the residual stays
+    above ``0.2``); "arpack": solved from scratch (:meth:`Shape.eigenbasis`).
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -377,6 +382,7 @@ class PipelineConfig:
     coarse_factor: float = 1.5
     fine_k0: int = 50
     fine_step: int = 10
+    fine_basis: str = "two_grid"
 
 
 #: ``coarse_vertices`` of ``ilc match --coarse`` (the benchmarked size of the decimated copies)
@@ -1411,6 +1417,44 @@ def lift_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: 
     return target.nearest_vertex(coarse_target.vertices[image]) if coarse_target is not target else image
 
 
+FINE_BASES = ("two_grid", "arpack")
+#: ``fine_basis="two_grid"``: start block size over k, and the residual above which ARPACK takes over
+TWO_GRID_FACTOR = 1.3
+TWO_GRID_TOLERANCE = 0.2
+
+
+def _fine_basis_size(shape: Shape, coarse: Shape, k: int) -> int:
+    """Eigenvectors of ``coarse`` the two-grid basis of ``k`` eigenvectors on ``shape`` starts from."""
+    return min(int(np.ceil(TWO_GRID_FACTOR * k)), coarse.n_vertices - 1)
+
+
+def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -> np.ndarray:
+    """(n, k) eigenvectors of ``shape`` for the fine ZoomOut (``PipelineConfig.fine_basis``).
+
+    "two_grid": ``coarse``'s first ``1.3 k`` eigenvectors interpolated to ``shape`` (inverse
+    squared distances to the 4 nearest coarse vertices), then two steps of subspace iteration
+    with Rayleigh-Ritz, up to four while the largest relative residual exceeds
+    ``TWO_GRID_TOLERANCE``; beyond that, or where ``coarse`` is ``shape``, ARPACK. Kept on the
+    shape apart from :meth:`Shape.eigenbasis`, which stays the exact basis. Measured on
+    ``--coarse --fast`` (12 FAUST_r + 12 TOSCA_r pairs, ``benchmarks/fine_basis.py``): see there.
+    """
+    if cfg.fine_basis == "arpack" or coarse is shape:
+        return shape.eigenbasis(k)[1]
+    m = _fine_basis_size(shape, coarse, k)
+    if m < k:
+        return shape.eigenbasis(k)[1]
+
+    def solve():
+        from .spectral.basis import interpolation_matrix, refined_eigenbasis
+
+        L, M = shape.laplacian
+        start = interpolation_matrix(coarse.vertices, shape.vertices) @ coarse.eigenbasis(m)[1]
+        _, evecs, residual = refined_eigenbasis(L, M, start, k, steps=2, max_steps=4, tol=TWO_GRID_TOLERANCE)
+        return evecs if residual <= TWO_GRID_TOLERANCE else shape.eigenbasis(k)[1]
+
+    return shape.memo("two_grid_eigenbasis", (k, coarse.n_vertices), solve, max_entries=4)
+
+
 def _fine_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map,
               method: str, seed: int, cfg: PipelineConfig):
     """A map between the decimated copies carried to the full meshes and refined there.
@@ -1430,8 +1474,8 @@ def _fine_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target:
     p2p = lift_map(source, target, coarse_source, coarse_target, coarse_map)
     k = min(cfg.k_polish or cfg.k_final, source.n_vertices - 1, target.n_vertices - 1)
     k0 = min(cfg.fine_k0, k)
-    _, es = source.eigenbasis(k)
-    _, et = target.eigenbasis(k)
+    es = _fine_eigenbasis(source, coarse_source, k, cfg)
+    et = _fine_eigenbasis(target, coarse_target, k, cfg)
     mass = np.asarray(source.laplacian[1].diagonal()).ravel()
     C0 = fmap_from_pointmap(p2p, et[:, :k0], es[:, :k0], mass)
     return _zoomout_to(source, target, C0, et, es, mass, k, seed, replace(cfg, zoomout_step=cfg.fine_step),
@@ -1474,6 +1518,8 @@ def correspond(
     cfg = config or PipelineConfig()
     if cfg.polish not in POLISHES:
         raise InvalidArgumentError(f"polish must be one of {', '.join(POLISHES)}, got {cfg.polish!r}")
+    if cfg.fine_basis not in FINE_BASES:
+        raise InvalidArgumentError(f"fine_basis must be one of {', '.join(FINE_BASES)}, got {cfg.fine_basis!r}")
     if method not in METHODS:
         raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     timer = _Timer()
@@ -1481,6 +1527,12 @@ def correspond(
         with timer("decimate"):
             cs, ct = coarse_copy(source, cfg), coarse_copy(target, cfg)
         if cs is not source or ct is not target:
+            if cfg.fine_basis == "two_grid":  # one solve on each copy for its own use and the fine basis
+                k = min(cfg.k_polish or cfg.k_final, source.n_vertices - 1, target.n_vertices - 1)
+                with timer("spectra"):
+                    for full, copy in ((source, cs), (target, ct)):
+                        if copy is not full:
+                            copy.eigenbasis(_fine_basis_size(full, copy, k))
             given = landmarks
             if not isinstance(landmarks, str):  # the user's pairs, moved to the nearest coarse vertices
                 pairs = _given_pairs(source, target, landmarks)
