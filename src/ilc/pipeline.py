@@ -1423,8 +1423,8 @@ TWO_GRID_FACTOR = 1.3
 TWO_GRID_TOLERANCE = 0.2
 
 
-def _fine_basis_size(shape: Shape, coarse: Shape, k: int) -> int:
-    """Eigenvectors of ``coarse`` the two-grid basis of ``k`` eigenvectors on ``shape`` starts from."""
+def _fine_basis_size(coarse: Shape, k: int) -> int:
+    """Eigenvectors of ``coarse`` a two-grid basis of ``k`` eigenvectors starts from."""
     return min(int(np.ceil(TWO_GRID_FACTOR * k)), coarse.n_vertices - 1)
 
 
@@ -1435,12 +1435,12 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
     squared distances to the 4 nearest coarse vertices), then two steps of subspace iteration
     with Rayleigh-Ritz, up to four while the largest relative residual exceeds
     ``TWO_GRID_TOLERANCE``; beyond that, or where ``coarse`` is ``shape``, ARPACK. Kept on the
-    shape apart from :meth:`Shape.eigenbasis`, which stays the exact basis. Measured on
-    ``--coarse --fast`` (12 FAUST_r + 12 TOSCA_r pairs, ``benchmarks/fine_basis.py``): see there.
+    shape apart from :meth:`Shape.eigenbasis`, which stays the exact basis. ``--coarse --fast``
+    on every pair (``benchmarks/results/*.coarse_fast_2grid.jsonl``, README): see the README.
     """
     if cfg.fine_basis == "arpack" or coarse is shape:
         return shape.eigenbasis(k)[1]
-    m = _fine_basis_size(shape, coarse, k)
+    m = _fine_basis_size(coarse, k)
     if m < k:
         return shape.eigenbasis(k)[1]
 
@@ -1532,7 +1532,7 @@ def correspond(
                 with timer("spectra"):
                     for full, copy in ((source, cs), (target, ct)):
                         if copy is not full:
-                            copy.eigenbasis(_fine_basis_size(full, copy, k))
+                            copy.eigenbasis(_fine_basis_size(copy, k))
             given = landmarks
             if not isinstance(landmarks, str):  # the user's pairs, moved to the nearest coarse vertices
                 pairs = _given_pairs(source, target, landmarks)
