@@ -618,3 +618,39 @@ def test_refined_maps_of_a_product_pair_are_scored_with_the_refined_exponents():
     assert _refine_config(cfg, SimpleNamespace(energy_form="sum")) == cfg
     off = _refine_config(PipelineConfig(), SimpleNamespace(energy_form="product"))
     assert off.energy_form == "product" and off.product_weights == PRODUCT_WEIGHTS
+
+
+def test_fine_eigenbasis_is_two_grid_and_falls_back_to_arpack(monkeypatch):
+    """The fine ZoomOut's basis: the two-grid one (spanning ARPACK's), ARPACK's itself where asked,
+    where the residual stays high, or where the start block breaks the Rayleigh-Ritz step."""
+    import ilc.spectral.basis
+    from ilc.pipeline import _fine_eigenbasis
+    from ilc.shape import Shape
+
+    from .conftest import icosphere
+
+    coarse = Shape(*icosphere(2), name="coarse")
+
+    def fine():
+        return Shape(*icosphere(3), name="fine")
+
+    a = fine()
+    exact = a.eigenbasis(16)[1]
+    two_grid = _fine_eigenbasis(a, coarse, 16, PipelineConfig())
+    assert two_grid is _fine_eigenbasis(a, coarse, 16, PipelineConfig())  # kept on the shape
+    mass = a.laplacian[1].diagonal()
+    assert np.linalg.svd(exact.T @ (mass[:, None] * two_grid), compute_uv=False).min() > 0.999
+    assert not np.array_equal(two_grid, exact)
+    np.testing.assert_array_equal(_fine_eigenbasis(a, coarse, 16, PipelineConfig(fine_basis="arpack")), exact)
+    np.testing.assert_array_equal(_fine_eigenbasis(a, a, 16, PipelineConfig()), exact)  # no copy
+
+    def high_residual(L, M, start, k, **kw):
+        return np.zeros(k), start[:, :k], 1.0
+
+    def broken(*args, **kw):
+        raise np.linalg.LinAlgError("B is not positive definite")
+
+    for replacement in (high_residual, broken):
+        monkeypatch.setattr(ilc.spectral.basis, "refined_eigenbasis", replacement)
+        b = fine()
+        np.testing.assert_array_equal(_fine_eigenbasis(b, coarse, 16, PipelineConfig()), b.eigenbasis(16)[1])

@@ -1449,7 +1449,10 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
 
         L, M = shape.laplacian
         start = interpolation_matrix(coarse.vertices, shape.vertices) @ coarse.eigenbasis(m)[1]
-        _, evecs, residual = refined_eigenbasis(L, M, start, k, steps=2, max_steps=4, tol=TWO_GRID_TOLERANCE)
+        try:
+            _, evecs, residual = refined_eigenbasis(L, M, start, k, steps=2, max_steps=4, tol=TWO_GRID_TOLERANCE)
+        except np.linalg.LinAlgError:  # a start block without full rank: solve from scratch
+            return shape.eigenbasis(k)[1]
         return evecs if residual <= TWO_GRID_TOLERANCE else shape.eigenbasis(k)[1]
 
     return shape.memo("two_grid_eigenbasis", (k, coarse.n_vertices), solve, max_entries=4)
