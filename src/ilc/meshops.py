@@ -283,11 +283,13 @@ def close_boundary_loops(vertices: np.ndarray, faces: np.ndarray):
 
     The new faces are oriented like their neighbours (each boundary edge a -> b gets the face
     (b, a, centre)). Where the boundary is not a set of simple loops (a vertex with two
-    boundary edges leaving it), the mesh is returned unchanged.
+    boundary edges leaving it), the mesh is returned unchanged. A loop that encloses no area (a
+    slit, e.g. where a degenerate face was removed; its fan would be degenerate faces) is left
+    open: the surface has no gap there.
 
     Returns
     -------
-    vertices : (n + loops, 3) float64, faces : (m + boundary edges, 3) int64
+    vertices : (n + loops closed, 3) float64, faces : (m + their edges, 3) int64
     """
     f = np.asarray(faces, dtype=np.int64)
     edges = boundary_edges(f)
@@ -301,6 +303,8 @@ def close_boundary_loops(vertices: np.ndarray, faces: np.ndarray):
     v = [np.asarray(vertices, dtype=np.float64)]
     new_faces = [f]
     n = len(vertices)
+    areas = face_areas(v[0], f)
+    tiny = 1e-10 * float(np.median(areas)) if len(areas) else 0.0
     seen: set[int] = set()
     for start in list(nxt):
         if start in seen:
@@ -314,11 +318,14 @@ def close_boundary_loops(vertices: np.ndarray, faces: np.ndarray):
                 return vertices, f
         if x != start:
             return vertices, f
-        centre = n
-        n += 1
-        v.append(np.asarray(vertices)[loop].mean(axis=0, keepdims=True))
         ring = np.asarray(loop)
-        new_faces.append(np.stack([np.roll(ring, -1), ring, np.full(len(ring), centre)], axis=1))
+        centre = v[0][ring].mean(axis=0)
+        a, b = v[0][np.roll(ring, -1)], v[0][ring]
+        if np.any(0.5 * np.linalg.norm(np.cross(b - a, centre - a), axis=1) <= tiny):
+            continue  # a slit (or a fan with a degenerate face): left open
+        v.append(centre[None])
+        new_faces.append(np.stack([np.roll(ring, -1), ring, np.full(len(ring), n)], axis=1))
+        n += 1
     return np.concatenate(v), np.concatenate(new_faces)
 
 

@@ -1,0 +1,75 @@
+"""The full mesh's eigenbasis of ``--coarse``'s last ZoomOut: ARPACK against the two-grid solver.
+
+For FAUST_r tr_reg_000 (5k vertices) and its midpoint subdivisions (20k, 80k): the first
+``k`` eigenpairs by :func:`ilc.spectral.basis.laplacian_eigenbasis` (ARPACK, shift-invert), and
+by the two-grid path of ``ilc.pipeline._fine_eigenbasis``: the copy decimated to ~``coarse``
+vertices, its first ``1.3 k`` eigenvectors (ARPACK on the copy), interpolated to the full mesh,
+two steps of subspace iteration with Rayleigh-Ritz (:func:`ilc.spectral.basis.refined_eigenbasis`).
+Reported: seconds of each (the two-grid's with and without the copy's own solve, which
+``--coarse`` needs anyway), the largest and median relative eigenvalue error against ARPACK,
+and how much of each of ARPACK's first ``k - 10`` eigenvectors the two-grid basis spans (the
+norm of its M-projection on that basis, 1 = all of it: the mean, and how many are below 0.95).
+Single thread; both in the same run.
+
+    OMP_NUM_THREADS=1 python benchmarks/fine_basis.py [--sizes 0,1,2] [--k 100,150]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", default="0,1,2", help="midpoint subdivisions of the 5k mesh")
+    ap.add_argument("--k", default="100,150", help="eigenpairs (100: --coarse --fast, 150: --coarse)")
+    args = ap.parse_args()
+
+    from ilc.datasets import open_collection
+    from ilc.meshops import subdivide
+    from ilc.pipeline import COARSE_VERTICES, PipelineConfig, TWO_GRID_FACTOR, TWO_GRID_TOLERANCE, coarse_copy
+    from ilc.shape import Shape
+    from ilc.spectral.basis import interpolation_matrix, laplacian_eigenbasis, refined_eigenbasis
+
+    base = open_collection("FAUST_r").shape("tr_reg_000")
+    print(f"OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}")
+    print(f"{'vertices':>9} {'k':>4} {'copy':>5} {'ARPACK [s]':>11} {'two-grid [s]':>13} {'+copy solve':>12} "
+          f"{'ratio':>6} {'eig err max':>12} {'median':>9} {'spanned':>8} {'< 0.95':>7} {'residual':>9}")
+    for level in (int(x) for x in args.sizes.split(",")):
+        v, f = base.vertices, base.faces
+        for _ in range(level):
+            v, f = subdivide(v, f)
+        for k in (int(x) for x in args.k.split(",")):
+            n_copy = 1000 if k <= 100 else COARSE_VERTICES  # --coarse --fast / --coarse
+            shape = Shape(v, f, name=f"tr_reg_000 x{4 ** level}")
+            L, M = shape.laplacian
+            t = time.perf_counter()
+            evals, evecs = laplacian_eigenbasis(L, M, k)
+            t_arpack = time.perf_counter() - t
+
+            copy = coarse_copy(shape, PipelineConfig(coarse_vertices=n_copy))
+            m = min(int(np.ceil(TWO_GRID_FACTOR * k)), copy.n_vertices - 1)
+            t = time.perf_counter()
+            copy.eigenbasis(m)
+            t_copy = time.perf_counter() - t
+            t = time.perf_counter()
+            start = interpolation_matrix(copy.vertices, shape.vertices) @ copy.eigenbasis(m)[1]
+            w, X, residual = refined_eigenbasis(L, M, start, k, steps=2, max_steps=4, tol=TWO_GRID_TOLERANCE)
+            t_two = time.perf_counter() - t
+
+            rel = np.abs(w[1:] - evals[1:]) / evals[1:]
+            mass = M.diagonal()
+            spanned = np.linalg.norm(X.T @ (mass[:, None] * evecs[:, : k - 10]), axis=0)
+            print(f"{shape.n_vertices:>9} {k:>4} {copy.n_vertices:>5} {t_arpack:>11.2f} {t_two:>13.2f} "
+                  f"{t_two + t_copy:>12.2f} {t_arpack / t_two:>5.1f}x {rel.max():>12.4f} {np.median(rel):>9.5f} "
+                  f"{spanned.mean():>8.4f} {int(np.sum(spanned < 0.95)):>7} {residual:>9.3f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
