@@ -38,6 +38,10 @@ def main():
     from ilc.spectral.basis import interpolation_matrix, laplacian_eigenbasis, refined_eigenbasis
 
     base = open_collection("FAUST_r").shape("tr_reg_000")
+    # warm-up (first calls load LAPACK / ARPACK wrappers and allocate), off the clock
+    small = coarse_copy(base, PipelineConfig(coarse_vertices=500))
+    L, M = small.laplacian
+    refined_eigenbasis(L, M, laplacian_eigenbasis(L, M, 30)[1], 20)
     print(f"OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}")
     print(f"{'vertices':>9} {'k':>4} {'copy':>5} {'ARPACK [s]':>11} {'two-grid [s]':>13} {'+copy solve':>12} "
           f"{'ratio':>6} {'eig err max':>12} {'median':>9} {'spanned':>8} {'< 0.95':>7} {'residual':>9}")

@@ -204,7 +204,7 @@ def match(
     fast: bool = typer.Option(
         False, "--fast", help="No polish, no reverse check, sampled refinement iterations, duplicate contenders "
         "refined once: about a third of the default's time, less accurate. With --coarse: the same on copies "
-        "decimated to ~1000 vertices, with the reverse check kept (~2x pyFM's speed; FAUST_r 1.71 / TOSCA_r 3.28).",
+        "decimated to ~1000 vertices, with the reverse check kept (~2.2x pyFM's speed; FAUST_r 1.73 / TOSCA_r 3.30).",
     ),
     one_way: bool = typer.Option(
         False, "--one-way", help="Skip the reverse check (the pipeline run target -> source too, its map kept "
@@ -212,8 +212,8 @@ def match(
     ),
     coarse: bool = typer.Option(
         False, "--coarse", help="Choose the map on copies decimated to ~1500 vertices, then refine it on the "
-        "full meshes (ZoomOut methods): ~2.4x faster than the default, less accurate on the benchmarks "
-        "(FAUST_r 1.75 / TOSCA_r 3.24 against the default's 1.58 / 2.60, both at the previous landmark weight 10).",
+        "full meshes (ZoomOut methods): 2.4-3.3x faster than the default, less accurate on the benchmarks "
+        "(FAUST_r 1.93 / TOSCA_r 3.25 against the default's 1.75 / 2.49).",
     ),
     energy: str = typer.Option(
         "auto", "--energy",

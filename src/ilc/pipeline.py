@@ -300,7 +300,11 @@ class PipelineConfig:
     "two_grid" (default): the decimated copy's eigenvectors (``1.3 x`` as many, solved once
     with the copy's own) interpolated to the full mesh and improved by two steps of subspace
     iteration (:func:`ilc.spectral.basis.refined_eigenbasis`; ARPACK where the residual stays
-    above ``0.2``); "arpack": solved from scratch (:meth:`Shape.eigenbasis`).
+    above ``0.2``); "arpack": solved from scratch (:meth:`Shape.eigenbasis`). Every pair of both
+    lists (``*.coarse_2grid.jsonl``, ``*.coarse_fast_2grid.jsonl``): ``--coarse`` FAUST_r 1.93,
+    TOSCA_r 3.25 (ARPACK 1.93 / 3.24), ``--coarse --fast`` 1.73 / 3.30 (1.71 / 3.28), no map
+    changed by > 0.5; ``--coarse --fast`` 1.8x -> 2.2x pyFM's speed (``benchmarks/fine_basis.py``
+    for the solvers alone: 1.6-2.6x faster than ARPACK at 5k-80k vertices).
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -395,7 +399,9 @@ FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None
 
 #: ``ilc match --coarse --fast``: :data:`FAST` on copies decimated to ~1000 vertices, but with the
 #: reverse check, which costs little there and keeps most bodies from being turned round on the
-#: copies. Full lists (``benchmarks/results/*.coarse_fast_sym8.jsonl``): FAUST_r 1.71, TOSCA_r 3.28
+#: copies. Full lists (``benchmarks/results/*.coarse_fast_2grid.jsonl``, the two-grid fine bases):
+#: FAUST_r 1.73, TOSCA_r 3.30, 2.2x pyFM's speed (median of 5 pairs). With ARPACK's fine bases
+#: (``*.coarse_fast_sym8.jsonl``): FAUST_r 1.71, TOSCA_r 3.28
 #: (3.49 with the previous 3 self-assignments for the symmetric pairs, ``*.coarse_fast_1000.jsonl``;
 #: ``--coarse``: 1.75 / 3.24, ``*.coarse_sym8.jsonl``; the default then 1.58 / 2.60), 1.8-2.0x pyFM's speed
 #: (``benchmarks/correspondence_speed.py``). The same at 1500 vertices (``*.coarse_fast_rev.jsonl``):
@@ -1435,8 +1441,8 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
     squared distances to the 4 nearest coarse vertices), then two steps of subspace iteration
     with Rayleigh-Ritz, up to four while the largest relative residual exceeds
     ``TWO_GRID_TOLERANCE``; beyond that, or where ``coarse`` is ``shape``, ARPACK. Kept on the
-    shape apart from :meth:`Shape.eigenbasis`, which stays the exact basis. ``--coarse --fast``
-    on every pair (``benchmarks/results/*.coarse_fast_2grid.jsonl``, README): see the README.
+    shape apart from :meth:`Shape.eigenbasis`, which stays the exact basis. Measured: see
+    ``PipelineConfig.fine_basis``.
     """
     if cfg.fine_basis == "arpack" or coarse is shape:
         return shape.eigenbasis(k)[1]
