@@ -80,3 +80,22 @@ def test_close_boundary_loops_restores_a_closed_oriented_surface():
     # a closed mesh is returned as it is
     v3, f3 = close_boundary_loops(v, f)
     assert v3 is v and np.array_equal(f3, f)
+
+
+def test_close_boundary_loops_leaves_a_slit_open():
+    """A loop enclosing no area (where a zero-area face was removed, as decimation does) is not
+    closed with a fan of zero-area faces; a real hole beside it still is."""
+    from ilc.meshops import boundary_edges, close_boundary_loops, face_areas
+
+    v, f = icosphere(3)
+    v = v.copy()
+    a, b, c = f[0]
+    v[b] = 0.5 * (v[a] + v[c])  # face 0 now has zero area: removing it leaves a slit
+    far = int(np.argmax(np.linalg.norm(v - v[a], axis=1)))
+    hole = np.flatnonzero((f == far).any(axis=1))[:1]  # a face on the other side: a real hole
+    f_cut = np.delete(f, np.r_[0, hole], axis=0)
+    assert len(boundary_edges(f_cut)) == 6
+    v2, f2 = close_boundary_loops(v, f_cut)
+    assert len(v2) == len(v) + 1 and len(f2) == len(f_cut) + 3  # only the hole got a fan
+    assert face_areas(v2, f2[len(f_cut):]).min() > 0
+    assert len(boundary_edges(f2)) == 3  # the slit's edges
