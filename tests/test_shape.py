@@ -191,5 +191,7 @@ def test_two_grid_eigenbasis_from_a_coarse_sphere_matches_arpack():
     # tol: steps are added until the residual is under it (or max_steps)
     _, _, res_tol = refined_eigenbasis(L, M, start, 25, steps=1, max_steps=3, tol=residuals[1] * 1.0001)
     assert res_tol <= residuals[1] * 1.0001
-    with pytest.raises(ValueError):
+    with pytest.raises(InvalidArgumentError):
         refined_eigenbasis(L, M, start, 34)
+    with pytest.raises(InvalidArgumentError):
+        refined_eigenbasis(L, M, start, 25, steps=0)

@@ -109,6 +109,7 @@ def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int
     start : (n, m) array, m >= k
     k : int
     steps, max_steps : int
+        At least one step.
     tol : float or None
 
     Returns
@@ -118,10 +119,12 @@ def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int
     residual : float
         The largest relative residual of the ``k`` pairs returned (the first, ~0, excluded).
     """
+    from ..errors import InvalidArgumentError
+
     X = np.asarray(start, dtype=np.float64)
-    n, m = X.shape
-    if not 1 <= k <= m:
-        raise ValueError(f"need 1 <= k <= start.shape[1], got k={k}, m={m}")
+    m = X.shape[1]
+    if not 1 <= k <= m or steps < 1:
+        raise InvalidArgumentError(f"need 1 <= k <= start.shape[1] and steps >= 1, got k={k}, m={m}, steps={steps}")
     mass = np.asarray(M.diagonal()).ravel()
 
     def ritz(Y):
