@@ -165,6 +165,19 @@ def _match_seeing_config(monkeypatch, *options):
     return runner.invoke(app, ["match", str(src), str(tgt), *options]), seen
 
 
+def test_match_coarse_says_where_a_mesh_could_not_be_decimated(monkeypatch):
+    import ilc.meshops
+
+    def broken(*args, **kw):
+        raise RuntimeError("decimator failed")
+
+    monkeypatch.setattr(ilc.meshops, "decimate", broken)
+    r, seen = _match_seeing_config(monkeypatch, "--coarse", "--fast", "--one-way", "--no-repair")
+    assert r.exit_code == 0, r.output
+    assert r.stderr.count("the decimation failed; --coarse used the full mesh") == 2
+    assert "Traceback" not in r.output
+
+
 def test_match_fast_uses_the_fast_settings(monkeypatch):
     import ilc.pipeline as pipeline
 

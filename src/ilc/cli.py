@@ -87,6 +87,18 @@ def _note_cleanup(shape, quiet: bool):
         typer.echo(f"ilc: note: {shape.name}: {shape.cleanup.describe()}", err=True)
 
 
+def _note_not_decimated(shapes, config, quiet: bool):
+    """With ``--coarse``: say which mesh large enough to be decimated could not be (it was used whole)."""
+    from .pipeline import coarse_copy
+
+    if quiet or config.coarse_vertices is None:
+        return
+    for shape in shapes:
+        if shape.n_vertices > config.coarse_factor * config.coarse_vertices and coarse_copy(shape, config) is shape:
+            typer.echo(f"ilc: note: {shape.name}: the decimation failed; --coarse used the full mesh "
+                       f"({shape.n_vertices} vertices)", err=True)
+
+
 @app.command()
 def landmarks(
     shape_path: Path = typer.Argument(..., metavar="SHAPE", help="Mesh file (.off .obj .ply .stl)."),
@@ -291,6 +303,7 @@ def match(
             return
         _note_cleanup(source, quiet)
         _note_cleanup(target, quiet)
+        _note_not_decimated((source, target), config, quiet)
         if quiet:
             return
         typer.echo(
