@@ -11,7 +11,13 @@ and how much of each of ARPACK's first ``k - 10`` eigenvectors the two-grid basi
 norm of its M-projection on that basis, 1 = all of it: the mean, and how many are below 0.95).
 Single thread; both in the same run.
 
+``--pipeline N``: instead, ``ilc match --coarse --fast`` (:data:`ilc.pipeline.COARSE_FAST`) from two
+files to the map on the first N pairs of the speed benchmark's FAUST_r list, with each fine basis,
+alternating, ``--repeats`` times each: seconds, and the two-grid's over ARPACK's per pair (the
+cleanest measure of the change; the machine is shared, so compare within a pair).
+
     OMP_NUM_THREADS=1 python benchmarks/fine_basis.py [--sizes 0,1,2] [--k 100,150]
+    OMP_NUM_THREADS=1 python benchmarks/fine_basis.py --pipeline 5 [--repeats 3]
 """
 
 from __future__ import annotations
@@ -29,7 +35,11 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="0,1,2", help="midpoint subdivisions of the 5k mesh")
     ap.add_argument("--k", default="100,150", help="eigenpairs (100: --coarse --fast, 150: --coarse)")
+    ap.add_argument("--pipeline", type=int, default=0, metavar="N", help="time --coarse --fast on N pairs instead")
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
+    if args.pipeline:
+        return pipeline(args.pipeline, args.repeats)
 
     from ilc.datasets import open_collection
     from ilc.meshops import subdivide
@@ -73,6 +83,41 @@ def main():
             print(f"{shape.n_vertices:>9} {k:>4} {copy.n_vertices:>5} {t_arpack:>11.2f} {t_two:>13.2f} "
                   f"{t_two + t_copy:>12.2f} {t_arpack / t_two:>5.1f}x {rel.max():>12.4f} {np.median(rel):>9.5f} "
                   f"{spanned.mean():>8.4f} {int(np.sum(spanned < 0.95)):>7} {residual:>9.3f}", flush=True)
+
+
+def pipeline(n_pairs: int, repeats: int):
+    import ilc
+    from ilc.datasets import open_collection
+    from ilc.evaluation import GroundTruthDistances, map_error
+    from ilc.pipeline import COARSE_FAST, PipelineConfig
+
+    col = open_collection("FAUST_r")
+    pairs = [("tr_reg_000", "tr_reg_001")]  # the speed benchmark's pairs
+    pairs += [p for p in col.pairs()[:: max(1, len(col.pairs()) // n_pairs)] if p not in pairs]
+    print(f"OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}; --coarse --fast, two files to the map, "
+          f"median of {repeats}")
+    print(f"{'pair':<26} {'ARPACK [s]':>11} {'two-grid [s]':>13} {'ratio':>7} {'fine ARPACK':>12} {'fine 2-grid':>12} "
+          f"{'err ARPACK':>11} {'err 2-grid':>11}")
+    ratios = []
+    for a, b in pairs[:n_pairs]:
+        gt = GroundTruthDistances(col.shape(b), col.correspondence(b), f"{col.name}-{b}")
+        t = {"arpack": [], "two_grid": []}
+        fine = {"arpack": [], "two_grid": []}
+        err = {}
+        for _ in range(repeats):
+            for basis in ("arpack", "two_grid"):
+                t0 = time.perf_counter()
+                src, tgt = ilc.Shape.from_file(col.mesh_path(a)), ilc.Shape.from_file(col.mesh_path(b))
+                corr = ilc.correspond(src, tgt, config=PipelineConfig(**COARSE_FAST, fine_basis=basis))
+                t[basis].append(time.perf_counter() - t0)
+                fine[basis].append(corr.timings["fine"])
+                err[basis] = 100 * map_error(corr.point_map, col.correspondence(a), gt)
+        med = {k: float(np.median(v)) for k, v in t.items()}
+        ratios.append(med["two_grid"] / med["arpack"])
+        print(f"{a + ' -> ' + b:<26} {med['arpack']:>11.2f} {med['two_grid']:>13.2f} {ratios[-1]:>7.2f} "
+              f"{np.median(fine['arpack']):>12.2f} {np.median(fine['two_grid']):>12.2f} "
+              f"{err['arpack']:>11.2f} {err['two_grid']:>11.2f}", flush=True)
+    print(f"two-grid time / ARPACK time: median {np.median(ratios):.2f}, range {min(ratios):.2f}-{max(ratios):.2f}")
 
 
 if __name__ == "__main__":
