@@ -654,3 +654,32 @@ def test_fine_eigenbasis_is_two_grid_and_falls_back_to_arpack(monkeypatch):
         monkeypatch.setattr(ilc.spectral.basis, "refined_eigenbasis", replacement)
         b = fine()
         np.testing.assert_array_equal(_fine_eigenbasis(b, coarse, 16, PipelineConfig()), b.eigenbasis(16)[1])
+
+
+def test_fine_map_searches_cells_on_large_meshes(monkeypatch):
+    """``--coarse``'s last map uses the approximate cell search where both meshes are larger than
+    ``CELL_SEARCH_ABOVE`` vertices, the exact one below; either way a map onto the full target."""
+    import ilc.pipeline as pl
+    import ilc.spectral.refine as rf
+    from ilc.shape import Shape
+
+    from .conftest import icosphere
+
+    seen = []
+    real = rf.fast_zoomout
+
+    def spy(*args, final_method="auto", **kw):
+        seen.append(final_method)
+        return real(*args, final_method=final_method, **kw)
+
+    monkeypatch.setattr(rf, "fast_zoomout", spy)
+    fine_a, fine_b = Shape(*icosphere(3), name="a"), Shape(*icosphere(3), name="b")
+    copy_a, copy_b = Shape(*icosphere(2), name="ca"), Shape(*icosphere(2), name="cb")
+    identity = np.arange(copy_a.n_vertices)
+    cfg = PipelineConfig(k_final=40, k_polish=None)
+    for limit, expected in ((10_000, "auto"), (100, "cells")):
+        monkeypatch.setattr(pl, "CELL_SEARCH_ABOVE", limit)
+        _, p2p = pl._fine_map(fine_a, fine_b, copy_a, copy_b, identity, "zoomout", 0, cfg)
+        assert seen[-1] == expected
+        assert p2p.shape == (fine_a.n_vertices,) and p2p.max() < fine_b.n_vertices
+        assert np.mean(p2p == np.arange(fine_a.n_vertices)) > 0.9  # the identity, carried over

@@ -151,6 +151,28 @@ def test_nearest_neighbors_methods_agree():
     assert np.array_equal(cv.nearest_neighbors(db[:, :3], q[:, :3]), np.argmin(d3, 1))  # auto: tree
 
 
+def test_cell_search_finds_the_nearest_rows_of_a_surface_embedding(starfish):
+    """The approximate cell search on a spectral embedding (rows of a surface's eigenvectors,
+    queries near them): nearly always the brute force's row, and where not, a row about as
+    near; with every cell probed it is the brute force."""
+    _, evecs, _ = _basis(starfish, 30)
+    rng = np.random.default_rng(0)
+    db = evecs[:, 1:30] * np.sqrt(starfish.area)
+    nq = len(db) // 2
+    q = db[rng.choice(len(db), nq, replace=False)] + 0.05 * rng.standard_normal((nq, 29))
+    exact = cv.nearest_neighbors(db, q, method="gemm")
+    cells = cv.nearest_neighbors(db, q, method="cells", probes=8)
+    assert cells.shape == (nq,) and cells.min() >= 0 and cells.max() < len(db)
+    assert np.mean(cells == exact) > 0.97
+    d_exact = np.linalg.norm(q - db[exact], axis=1)
+    d_cells = np.linalg.norm(q - db[cells], axis=1)
+    assert np.all(d_cells >= d_exact - 1e-5) and np.median(d_cells / d_exact) == pytest.approx(1.0)
+    everything = cv.nearest_neighbors(db, q, method="cells", probes=10 ** 6)
+    np.testing.assert_array_equal(everything, exact)
+    with pytest.raises(InvalidArgumentError):
+        cv.nearest_neighbors(db, q, method="magic")
+
+
 def test_solvers_agree_and_reach_the_minimum(starfish, starfish_copy):
     copy, _ = starfish_copy
     ev1, ph1, m1 = _basis(starfish, 30)

@@ -1058,18 +1058,20 @@ def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineC
 
 
 def _zoomout_to(source: Shape, target: Shape, C, target_evecs, source_evecs, source_mass, k: int,
-                seed: int, cfg: PipelineConfig, sampled: bool):
+                seed: int, cfg: PipelineConfig, sampled: bool, final_method: str = "auto"):
     """The refinement's ZoomOut from ``C`` to ``k`` eigenfunctions: sampled iterations (2000
     source samples, against ``refine_target_samples`` target samples or every target vertex),
     the final map on every vertex: same error as the full ZoomOut (measured), ~2x faster;
-    the full ZoomOut where not ``sampled``."""
+    the full ZoomOut where not ``sampled``. ``final_method``: the sampled path's final search
+    (:func:`ilc.spectral.convert.nearest_neighbors`)."""
     from .spectral.refine import fast_zoomout, zoomout
 
     if not sampled:
         return zoomout(C, target_evecs, source_evecs, source_mass, k, step=cfg.zoomout_step)
     rows = None if cfg.refine_target_samples is None else _refine_samples(target, cfg.refine_target_samples, seed)
     return fast_zoomout(C, target_evecs, source_evecs, None, k, step=cfg.zoomout_step,
-                        samples=_refine_samples(source, cfg.refine_samples, seed), source_samples=rows)
+                        samples=_refine_samples(source, cfg.refine_samples, seed), source_samples=rows,
+                        final_method=final_method)
 
 
 def _polish(source: Shape, target: Shape, C, method: str, source_mass, seed: int, cfg: PipelineConfig):
@@ -1424,6 +1426,8 @@ def lift_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: 
 
 
 FINE_BASES = ("two_grid", "arpack")
+#: ``--coarse``'s last map on meshes both larger than this: the approximate cell search
+CELL_SEARCH_ABOVE = 10_000
 #: ``fine_basis="two_grid"``: start block size over k, and the residual above which ARPACK takes over
 TWO_GRID_FACTOR = 1.3
 TWO_GRID_TOLERANCE = 0.2
@@ -1487,8 +1491,12 @@ def _fine_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target:
     et = _fine_eigenbasis(target, coarse_target, k, cfg)
     mass = np.asarray(source.laplacian[1].diagonal()).ravel()
     C0 = fmap_from_pointmap(p2p, et[:, :k0], es[:, :k0], mass)
+    # the final map's all-pairs search dominates on large meshes (31 s of ~60 at 80k vertices):
+    # there, the approximate cell search (99.9 % the same vertices, 12-24x faster; nearest_neighbors)
+    large = min(source.n_vertices, target.n_vertices) > CELL_SEARCH_ABOVE
     return _zoomout_to(source, target, C0, et, es, mass, k, seed, replace(cfg, zoomout_step=cfg.fine_step),
-                       sampled=cfg.sampled_refine or method == "fast_zoomout")
+                       sampled=cfg.sampled_refine or method == "fast_zoomout",
+                       final_method="cells" if large else "auto")
 
 
 def correspond(

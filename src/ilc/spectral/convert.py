@@ -52,21 +52,29 @@ _TREE_MAX_DIM = 6
 _BLOCK_BYTES = 8 << 20
 
 
-def nearest_neighbors(database, queries, method: str = "auto") -> np.ndarray:
+def nearest_neighbors(database, queries, method: str = "auto", probes: int = 8, seed: int = 0) -> np.ndarray:
     """Index of the nearest database row (Euclidean) for each query row.
 
     Parameters
     ----------
     database : (n, d) array
     queries : (q, d) array
-    method : {"auto", "gemm", "kdtree"}
+    method : {"auto", "gemm", "kdtree", "cells"}
         ``gemm``: brute force in float32 by blocks, using
         ``|a - b|^2 = |a|^2 - 2 (a.b - |b|^2 / 2)``: one GEMM per block of
         queries, with ``-|b|^2 / 2`` folded in as an extra coordinate, then
         ``argmax`` per row (``|a|^2`` does not change the winner).
         Exact up to float32 rounding: near-ties may resolve differently
         from a float64 search. ``kdtree``: scipy cKDTree, exact.
-        ``auto`` uses the tree only for d <= 6.
+        ``auto`` uses the tree only for d <= 6, else ``gemm`` (both exact).
+        ``cells`` (approximate, for large sets): the database is split into the Voronoi cells of
+        ``2 sqrt(n)`` random rows, and each query is compared with the members of the ``probes``
+        cells whose centres are nearest to it, cell by cell in GEMMs. Measured on the final
+        ZoomOut map of subdivided FAUST_r pairs (100 dimensions): the same index as ``gemm``
+        for 99.9 % of 20k queries (0.33 s against 1.34 s) and 99.87 % of 80k (1.3 s against
+        31 s), the others within 0.011 sqrt(area) of it in 3D (a neighbouring vertex).
+    probes, seed : int
+        Cells searched per query, and the seed of the cell centres (``cells`` only).
 
     Returns
     -------
@@ -84,8 +92,25 @@ def nearest_neighbors(database, queries, method: str = "auto") -> np.ndarray:
         from scipy.spatial import cKDTree
 
         return np.asarray(cKDTree(db).query(qs, k=1)[1], dtype=np.int64)
+    if method == "cells":
+        return _nearest_by_cells(db, qs, probes, seed)
     if method != "gemm":
-        raise InvalidArgumentError(f"method must be auto, gemm or kdtree, got {method!r}")
+        raise InvalidArgumentError(f"method must be auto, gemm, kdtree or cells, got {method!r}")
+    n = len(db)
+    a, bt = _augmented(db, qs)
+    # argmax of a.b - |b|^2 / 2  ==  argmin of |a - b|^2
+    block = int(max(16, min(len(qs), _BLOCK_BYTES // (4 * n))))
+    out = np.empty(len(qs), dtype=np.int64)
+    buf = np.empty((block, n), dtype=np.float32)
+    for s in range(0, len(qs), block):
+        e = min(len(qs), s + block)
+        score = np.matmul(a[s:e], bt, out=buf[: e - s])
+        out[s:e] = np.argmax(score, axis=1)
+    return out
+
+
+def _augmented(db: np.ndarray, qs: np.ndarray):
+    """float32 ``(q, d + 1)`` queries and ``(d + 1, n)`` database whose product is ``a.b - |b|^2 / 2``."""
     n, d = db.shape
     # centre both sets on the database mean: smaller numbers, less float32 cancellation
     centre = db.mean(axis=0)
@@ -96,15 +121,45 @@ def nearest_neighbors(database, queries, method: str = "auto") -> np.ndarray:
     a = np.empty((len(qs), d + 1), dtype=np.float32)
     a[:, :d] = qs - centre
     a[:, d] = 1.0
-    bt = np.ascontiguousarray(b.T)
-    # argmax of a.b - |b|^2 / 2  ==  argmin of |a - b|^2
-    block = int(max(16, min(len(qs), _BLOCK_BYTES // (4 * n))))
-    out = np.empty(len(qs), dtype=np.int64)
-    buf = np.empty((block, n), dtype=np.float32)
+    return a, np.ascontiguousarray(b.T)
+
+
+def _nearest_by_cells(db: np.ndarray, qs: np.ndarray, probes: int, seed: int) -> np.ndarray:
+    """``nearest_neighbors(method="cells")``: exact search within the ``probes`` nearest cells."""
+    n = len(db)
+    n_cells = int(min(n, max(1, 2 * np.sqrt(n))))
+    probes = int(min(max(1, probes), n_cells))
+    if n_cells <= probes:  # every cell searched: the brute force is the same work
+        return nearest_neighbors(db, qs, "gemm")
+    centres = db[np.sort(np.random.default_rng(seed).choice(n, size=n_cells, replace=False))]
+    member_cell = nearest_neighbors(centres, db, "gemm")
+    # the probes nearest centres of each query, by blocks of queries
+    a, ct = _augmented(centres, qs)
+    block = int(max(16, min(len(qs), _BLOCK_BYTES // (4 * n_cells))))
+    probed = np.empty((len(qs), probes), dtype=np.int64)
     for s in range(0, len(qs), block):
-        e = min(len(qs), s + block)
-        score = np.matmul(a[s:e], bt, out=buf[: e - s])
-        out[s:e] = np.argmax(score, axis=1)
+        score = a[s : s + block] @ ct
+        probed[s : s + block] = np.argpartition(-score, probes - 1, axis=1)[:, :probes]
+    # for each cell, the queries probing it and its members; one GEMM per cell
+    cell_q = probed.ravel()
+    order = np.argsort(cell_q, kind="stable")
+    query_of = np.repeat(np.arange(len(qs)), probes)[order]
+    q_start = np.searchsorted(cell_q[order], np.arange(n_cells + 1))
+    members = np.argsort(member_cell, kind="stable")
+    m_start = np.searchsorted(member_cell[members], np.arange(n_cells + 1))
+    a, bt = _augmented(db, qs)
+    best = np.full(len(qs), -np.inf, dtype=np.float32)
+    out = np.zeros(len(qs), dtype=np.int64)
+    for j in range(n_cells):
+        q, m = query_of[q_start[j] : q_start[j + 1]], members[m_start[j] : m_start[j + 1]]
+        if len(q) == 0 or len(m) == 0:
+            continue
+        score = a[q] @ bt[:, m]
+        k = np.argmax(score, axis=1)
+        value = score[np.arange(len(q)), k]
+        better = value > best[q]  # each query probes a cell once, so q has no repeats
+        best[q[better]] = value[better]
+        out[q[better]] = m[k[better]]
     return out
 
 

@@ -193,6 +193,7 @@ def fast_zoomout(
     samples=None,
     vertices2=None,
     source_samples=None,
+    final_method: str = "auto",
 ):
     """Sampled ZoomOut (Melzi et al. 2019, Sec. 4.3): the iterations only see a sample of the target.
 
@@ -225,6 +226,9 @@ def fast_zoomout(
         sample is a seeded uniform draw (worse, see above).
     source_samples : (s1,) int array, optional
         Restrict the source side of the search too (faster, coarser maps).
+    final_method : str
+        The nearest-neighbour search of the final map on all vertices
+        (:func:`ilc.spectral.convert.nearest_neighbors`; "cells" for large meshes).
 
     Returns
     -------
@@ -248,7 +252,7 @@ def fast_zoomout(
     for m1, m2 in _schedule((k1, k2), kf, _pair(step, "step")):
         p2p = pointmap_from_fmap(C, e1, e2)  # (s,) indices into e1 rows
         C = fmap_from_pointmap(p2p, e1, e2, None, m1, m2)
-    return C, pointmap_from_fmap(C, evecs1, evecs2)
+    return C, pointmap_from_fmap(C, evecs1, evecs2, final_method)
 
 
 def _sample_rows(samples, n: int, k: int, name: str):
