@@ -178,6 +178,26 @@ def test_match_coarse_says_where_a_mesh_could_not_be_decimated(monkeypatch):
     assert "Traceback" not in r.output
 
 
+def test_match_suggests_coarse_on_large_meshes(monkeypatch):
+    """Above LARGE_MESH_VERTICES (lowered here for the shipped 5k pair) the default run says that
+    --coarse is faster; not with --coarse, --quiet or --json."""
+    import ilc.cli
+    import ilc.pipeline as pipeline
+
+    def stop(*args, **kw):
+        raise SystemExit(0)  # the note comes before the pipeline: no need to run it
+
+    monkeypatch.setattr(pipeline, "correspond", stop)
+    src, tgt = _example_paths()
+    r = runner.invoke(app, ["match", str(src), str(tgt)])
+    assert "--coarse" not in r.stderr  # 5k: no note
+    monkeypatch.setattr(ilc.cli, "LARGE_MESH_VERTICES", 1000)
+    r = runner.invoke(app, ["match", str(src), str(tgt)])
+    assert r.stderr.count("ilc: note:") == 1 and "--coarse" in r.stderr
+    for quiet in (["--coarse"], ["--quiet"], ["--json"]):
+        assert "--coarse (or" not in runner.invoke(app, ["match", str(src), str(tgt), *quiet]).stderr
+
+
 def test_match_fast_uses_the_fast_settings(monkeypatch):
     import ilc.pipeline as pipeline
 

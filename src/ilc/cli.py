@@ -87,6 +87,18 @@ def _note_cleanup(shape, quiet: bool):
         typer.echo(f"ilc: note: {shape.name}: {shape.cleanup.describe()}", err=True)
 
 
+#: meshes above this many vertices get the hint to use --coarse (the default: every step at full size)
+LARGE_MESH_VERTICES = 20_000
+
+
+def _note_large(source, target):
+    n = max(source.n_vertices, target.n_vertices)
+    if n > LARGE_MESH_VERTICES:
+        typer.echo(f"ilc: note: {n} vertices: every step runs at full resolution; --coarse (or --coarse "
+                   "--fast) chooses the map on decimated copies and is much faster on meshes this size",
+                   err=True)
+
+
 def _note_not_decimated(shapes, config, quiet: bool):
     """With ``--coarse``: say which mesh large enough to be decimated could not be (it was used whole)."""
     from .pipeline import coarse_copy
@@ -255,6 +267,8 @@ def match(
                 _fail(f"{lm}: expected two integers per line (source vertex, target vertex)")
             # file indices -> indices of the kept meshes
             lm = _to_internal_pairs(pairs, source, target, lm)
+        if not (coarse or quiet or json_out) and method in ("zoomout", "fast_zoomout"):
+            _note_large(source, target)
         prog.stage("landmarks, verification, refinement")
         if energy not in ("auto", "sum", "product"):
             _fail(f"unknown energy '{energy}' (choose from auto, sum, product)")
