@@ -26,6 +26,14 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 
+def speed_pairs(col, n: int) -> list:
+    """The benchmark's ``n`` pairs: tr_reg_000 -> tr_reg_001 first on FAUST_r (the issue's pair),
+    then pairs spread evenly over the test list."""
+    pairs = [("tr_reg_000", "tr_reg_001")] if col.name == "FAUST_r" else []
+    pairs += [p for p in col.pairs()[:: max(1, len(col.pairs()) // n)] if p not in pairs]
+    return pairs[:n]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--collection", default="FAUST_r")
@@ -41,9 +49,7 @@ def main():
     from ilc.evaluation import GroundTruthDistances, map_error
 
     col = open_collection(args.collection)
-    pairs = [("tr_reg_000", "tr_reg_001")] if args.collection == "FAUST_r" else []
-    pairs += [p for p in col.pairs()[:: max(1, len(col.pairs()) // args.pairs)] if p not in pairs]
-    pairs = pairs[: args.pairs]
+    pairs = speed_pairs(col, args.pairs)
     # ilc's default, the default without the reverse check (--one-way), the fast settings, and
     # the choice made on decimated copies (--coarse), and both (--coarse --fast)
     variants = [("ilc", {}), ("one-way", {"reverse_check": False}), ("fast", dict(FAST)),

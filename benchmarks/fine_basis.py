@@ -91,15 +91,15 @@ def pipeline(n_pairs: int, repeats: int):
     from ilc.evaluation import GroundTruthDistances, map_error
     from ilc.pipeline import COARSE_FAST, PipelineConfig
 
+    from correspondence_speed import speed_pairs  # this folder: the speed benchmark's pairs
+
     col = open_collection("FAUST_r")
-    pairs = [("tr_reg_000", "tr_reg_001")]  # the speed benchmark's pairs
-    pairs += [p for p in col.pairs()[:: max(1, len(col.pairs()) // n_pairs)] if p not in pairs]
     print(f"OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}; --coarse --fast, two files to the map, "
           f"median of {repeats}")
     print(f"{'pair':<26} {'ARPACK [s]':>11} {'two-grid [s]':>13} {'ratio':>7} {'fine ARPACK':>12} {'fine 2-grid':>12} "
           f"{'err ARPACK':>11} {'err 2-grid':>11}")
     ratios = []
-    for a, b in pairs[:n_pairs]:
+    for a, b in speed_pairs(col, n_pairs):
         gt = GroundTruthDistances(col.shape(b), col.correspondence(b), f"{col.name}-{b}")
         t = {"arpack": [], "two_grid": []}
         fine = {"arpack": [], "two_grid": []}

@@ -248,7 +248,7 @@ def match(
     """Dense point-to-point map from SOURCE to TARGET."""
     with _errors():
         from .io import dumps_json, read_indices, write_indices
-        from .pipeline import ENERGY_KEYS, METHODS, correspond
+        from .pipeline import ENERGY_KEYS, METHODS, REVERSIBLE, correspond
 
         if method not in METHODS:
             _fail(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
@@ -267,7 +267,7 @@ def match(
                 _fail(f"{lm}: expected two integers per line (source vertex, target vertex)")
             # file indices -> indices of the kept meshes
             lm = _to_internal_pairs(pairs, source, target, lm)
-        if not (coarse or quiet or json_out) and method in ("zoomout", "fast_zoomout"):
+        if not (coarse or quiet or json_out) and method in REVERSIBLE:  # the methods --coarse helps
             _note_large(source, target)
         prog.stage("landmarks, verification, refinement")
         if energy not in ("auto", "sum", "product"):

@@ -1433,6 +1433,11 @@ TWO_GRID_FACTOR = 1.3
 TWO_GRID_TOLERANCE = 0.2
 
 
+def _fine_k(source: Shape, target: Shape, cfg: PipelineConfig) -> int:
+    """Eigenfunctions of the last ZoomOut on the full meshes (``k_polish``, else ``k_final``)."""
+    return min(cfg.k_polish or cfg.k_final, source.n_vertices - 1, target.n_vertices - 1)
+
+
 def _fine_basis_size(coarse: Shape, k: int) -> int:
     """Eigenvectors of ``coarse`` a two-grid basis of ``k`` eigenvectors starts from."""
     return min(int(np.ceil(TWO_GRID_FACTOR * k)), coarse.n_vertices - 1)
@@ -1485,7 +1490,7 @@ def _fine_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target:
     from .spectral.convert import fmap_from_pointmap
 
     p2p = lift_map(source, target, coarse_source, coarse_target, coarse_map)
-    k = min(cfg.k_polish or cfg.k_final, source.n_vertices - 1, target.n_vertices - 1)
+    k = _fine_k(source, target, cfg)
     k0 = min(cfg.fine_k0, k)
     es = _fine_eigenbasis(source, coarse_source, k, cfg)
     et = _fine_eigenbasis(target, coarse_target, k, cfg)
@@ -1545,7 +1550,7 @@ def correspond(
             cs, ct = coarse_copy(source, cfg), coarse_copy(target, cfg)
         if cs is not source or ct is not target:
             if cfg.fine_basis == "two_grid":  # one solve on each copy for its own use and the fine basis
-                k = min(cfg.k_polish or cfg.k_final, source.n_vertices - 1, target.n_vertices - 1)
+                k = _fine_k(source, target, cfg)
                 with timer("spectra"):
                     for full, copy in ((source, cs), (target, ct)):
                         if copy is not full:
