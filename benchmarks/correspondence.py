@@ -71,7 +71,7 @@ def run_pyfm(mesh_target, mesh_source, landmarks=None):
 def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES, overrides=None, refines=REFINES):
     from ilc.evaluation import GroundTruthDistances, is_flipped, landmark_pair_correct, map_error
     from ilc.pipeline import (REVERSIBLE, PipelineConfig, _fine_map, coarse_copy, lift_map, refine_map, reverse_check,
-                              select_hypothesis)
+                              reverse_skipped, select_hypothesis)
 
     sa, sb = col.shape(a), col.shape(b)
     vts_a, vts_b = col.correspondence(a), col.correspondence(b)
@@ -130,18 +130,25 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
             ok10 = landmark_pair_correct(sa, sb, sel.pairs, vts_a, vts_b, 0.1)
             extra["rank_right10"] = int(ok10.sum())
             extra["rank_pairs"] = int(len(ok10))
-        sel_r, t_rsel = None, 0.0
-        if mode == "auto" and cfg.reverse_check and any(r in REVERSIBLE for r in refines):
-            # the reverse direction's selection, shared by the refinements like the forward one
-            t0 = time.perf_counter()
-            sel_r = select_hypothesis(sb_run, sa_run, "auto", 0, cfg)
-            t_rsel = time.perf_counter() - t0
+        reverse_sel: list = []  # the reverse direction's selection, made once, shared by the refinements
+        t_rsel = 0.0
+
+        def reverse_selection():
+            nonlocal t_rsel
+            if not reverse_sel:
+                t0 = time.perf_counter()
+                reverse_sel.append(select_hypothesis(sb_run, sa_run, "auto", 0, cfg))
+                t_rsel = time.perf_counter() - t0
+            return reverse_sel[0]
         for refine in refines:
             t1 = time.perf_counter()
             corr = refine_map(sa_run, sb_run, sel, refine, 0, cfg)
             forward = corr
-            if sel_r is not None and refine in REVERSIBLE:
-                corr = reverse_check(sa_run, sb_run, sel, corr, refine, 0, cfg, reverse_selection=sel_r)
+            if mode == "auto" and cfg.reverse_check and refine in REVERSIBLE:
+                if not reverse_skipped(corr, cfg):
+                    corr = reverse_check(sa_run, sb_run, sel, corr, refine, 0, cfg, reverse_selection=reverse_selection())
+                else:
+                    corr = reverse_check(sa_run, sb_run, sel, corr, refine, 0, cfg)
             final_map = fine(corr.point_map, refine)
             if multires and len(corr.landmark_pairs):
                 src = sa.nearest_vertex(ca.vertices[corr.landmark_pairs[:, 0]])

@@ -5,14 +5,16 @@ verification of the hypotheses, ZoomOut refinement, the reverse check (``ilc.cor
 again without the reverse check (``ilc match --one-way``), with ``ilc.pipeline.FAST``
 (``ilc match --fast``), with every choice made on copies decimated to ~1500 vertices, the map
 then refined on the full meshes (``ilc match --coarse``), and with both (``ilc match --coarse
---fast``, :data:`ilc.pipeline.COARSE_FAST`: the fast settings on the copies, with the reverse check).
+--fast``, :data:`ilc.pipeline.COARSE_FAST`: the fast settings on the copies, with the reverse check
+where the forward map's energy is at least ``reverse_below``; the last line counts the pairs it
+left out).
 pyFM 1.3.1: read both meshes, ``preprocess`` (200 eigenpairs, WKS), 20x20
 functional map with the orientation term, ZoomOut 20 -> 100 at full resolution.
 
 Each pair runs the five ilc variants, then pyFM, alternating, single-threaded; the ratio per pair is
 reported (the machine is shared, so absolute seconds drift; the ratio is the number).
 
-    OMP_NUM_THREADS=1 python benchmarks/correspondence_speed.py [--pairs 5]
+    OMP_NUM_THREADS=1 python benchmarks/correspondence_speed.py [--pairs 5] [--variants c+fast]
 """
 
 from __future__ import annotations
@@ -38,6 +40,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--collection", default="FAUST_r")
     ap.add_argument("--pairs", type=int, default=5)
+    ap.add_argument("--variants", default="ilc,one-way,fast,coarse,c+fast",
+                    help="the ilc variants to run, comma-separated (pyFM always runs)")
     args = ap.parse_args()
 
     from pyFM.functional import FunctionalMapping
@@ -55,6 +59,11 @@ def main():
     variants = [("ilc", {}), ("one-way", {"reverse_check": False}), ("fast", dict(FAST)),
                 ("coarse", {"coarse_vertices": COARSE_VERTICES}),
                 ("c+fast", dict(COARSE_FAST))]
+    wanted = args.variants.split(",")
+    if unknown := set(wanted) - {name for name, _ in variants}:
+        raise SystemExit(f"unknown variants: {', '.join(sorted(unknown))}")
+    variants = [(name, overrides) for name, overrides in variants if name in wanted]
+    left_out = {name: 0 for name, _ in variants}  # pairs where reverse_below left the reverse check out
     print(f"OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}; seconds from two files to the map")
     print(f"{'pair':<26}" + "".join(f"{name + ' [s]':>14}" for name, _ in variants) + f"{'pyFM [s]':>10}"
           + "".join(f"{name:>9}" for name, _ in variants) + "".join(f"{name + ' err':>13}" for name, _ in variants)
@@ -70,6 +79,7 @@ def main():
             src, tgt = ilc.Shape.from_file(pa), ilc.Shape.from_file(pb)  # nothing cached
             corr = ilc.correspond(src, tgt, config=PipelineConfig(**overrides))
             seconds[name] = time.perf_counter() - t
+            left_out[name] += bool(corr.reverse and corr.reverse.get("skipped"))
             errors[name].append(100 * map_error(corr.point_map, col.correspondence(a), gt))
 
         t = time.perf_counter()
@@ -91,6 +101,9 @@ def main():
           + "".join(f"{np.mean(errors[n]):>13.2f}" for n, _ in variants) + f"{np.mean(errors['pyFM']):>10.2f}")
     print("ratio (pyFM time / ilc time): " + "; ".join(
         f"{name}: median {np.median(ratios[name]):.1f}x, min {np.min(ratios[name]):.1f}x" for name, _ in variants))
+    if any(left_out.values()):
+        print("reverse check left out (reverse_below): " + "; ".join(
+            f"{name}: {left_out[name]} of {len(pairs)} pairs" for name, _ in variants if left_out[name]))
 
 
 if __name__ == "__main__":

@@ -114,7 +114,9 @@ def test_match_json_map_file_and_pictures(tmp_path):
     res = json.loads(r.stdout)
     for key in ("landmark_pairs", "confidence", "hypothesis", "repairs", "seconds", "timings"):
         assert key in res
-    assert res["reverse"]["kept"] == (res["direction"] == "reverse") and "reverse" in res["timings"]
+    assert res["reverse"]["kept"] == (res["direction"] == "reverse")
+    # this pair's forward map scores below reverse_below: no reverse run
+    assert res["reverse"]["skipped"] and "reverse" not in res["timings"]
     assert res["resolution"] is None and "fine" not in res["timings"]  # full resolution by default
     assert any(h["name"].startswith("relocated, swap") for h in res["hypotheses"])
     assert "repair" in res["timings"]

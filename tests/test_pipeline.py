@@ -35,6 +35,15 @@ def auto(example):
 
 
 @pytest.fixture(scope="module")
+def checked(example):
+    """The default with the reverse check on every pair (this pair's forward map scores below
+    ``reverse_below``, so the default leaves the check out)."""
+
+    _, a, b = example
+    return correspond(a, b, config=PipelineConfig(reverse_below=None))
+
+
+@pytest.fixture(scope="module")
 def forward(example):
     """The default without the reverse check (the forward run alone)."""
 
@@ -54,7 +63,10 @@ def test_auto_map_is_accurate_and_complete(example, auto, tmp_path_factory):
     assert auto.point_map.min() >= 0 and auto.point_map.max() < b.n_vertices
     err = _map_error(col, auto.point_map, tmp_path_factory.mktemp("gt"))
     assert err < 3.0  # x100 sqrt(area); measured 1.31 on this pair (1.38 without the polish)
-    assert set(auto.timings) >= {"spectra", "landmarks", "init", "verification", "refine", "reverse"}
+    assert set(auto.timings) >= {"spectra", "landmarks", "init", "verification", "refine"}
+    # a map as good as this one (energy below reverse_below) is returned without the reverse run
+    assert auto.energy["energy"] < PipelineConfig().reverse_below
+    assert auto.reverse["skipped"] and not auto.reverse["kept"] and "reverse" not in auto.timings
     if auto.direction == "forward":  # a reverse map names the reverse run's hypothesis
         assert auto.hypothesis in {h["name"] for h in auto.hypotheses}
     assert 0 <= auto.energy["flipped"] < 0.3
@@ -556,11 +568,12 @@ def test_reversed_map_inverts_a_map(example, tmp_path_factory):
     assert _map_error(col, p2p_ba[: a.n_vertices] % b.n_vertices, d) > 10.0
 
 
-def test_reverse_check_keeps_the_lower_scoring_direction(example, auto, forward, tmp_path_factory):
+def test_reverse_check_keeps_the_lower_scoring_direction(example, checked, forward, tmp_path_factory):
     """The reverse map, turned round, is kept only where it scores lower than the forward map in
     the reverse check's energy, by the margin; otherwise the forward map is returned untouched."""
 
     col, a, b = example
+    auto = checked
     check = auto.reverse
     assert "reverse" in auto.timings and set(check) >= {"kept", "hypothesis", "forward_ratio", "arbiter_ratio"}
     cfg = PipelineConfig()
@@ -683,3 +696,29 @@ def test_fine_map_searches_cells_on_large_meshes(monkeypatch):
         assert seen[-1] == expected
         assert p2p.shape == (fine_a.n_vertices,) and p2p.max() < fine_b.n_vertices
         assert np.mean(p2p == np.arange(fine_a.n_vertices)) > 0.9  # the identity, carried over
+
+
+def test_reverse_check_is_left_out_below_reverse_below(example):
+    """``reverse_below``: no reverse run where the forward map's (sum-form) energy is below it, the
+    forward map returned as it is; at or above it the check runs as without the option."""
+    from types import SimpleNamespace
+
+    from ilc.pipeline import COARSE_FAST, reverse_skipped
+
+    _, a, b = example
+    cfg = PipelineConfig(**{**COARSE_FAST, "reverse_below": None})
+    one_way = correspond(a, b, config=replace(cfg, reverse_check=False))
+    checked = correspond(a, b, config=cfg)
+    e = one_way.energy["energy"]
+    assert one_way.energy_form == "sum" and checked.reverse["skipped"] is False
+    skipped = correspond(a, b, config=replace(cfg, reverse_below=1.01 * e))
+    assert skipped.reverse["skipped"] and not skipped.reverse["kept"] and "reverse" not in skipped.timings
+    assert skipped.direction == "forward" and np.array_equal(skipped.point_map, one_way.point_map)
+    run = correspond(a, b, config=replace(cfg, reverse_below=0.99 * e))
+    assert not run.reverse["skipped"] and "reverse" in run.timings
+    assert np.array_equal(run.point_map, checked.point_map) and run.direction == checked.direction
+    # a pair scored in the product form always gets the check (its energies are on another scale)
+    product = SimpleNamespace(energy_form="product", energy={"energy": 1e-6})
+    assert not reverse_skipped(product, PipelineConfig(reverse_below=1.0))
+    assert reverse_skipped(SimpleNamespace(energy_form="sum", energy={"energy": 0.5}), PipelineConfig(reverse_below=0.6))
+    assert not reverse_skipped(SimpleNamespace(energy_form="sum", energy={"energy": 0.01}), PipelineConfig(reverse_below=None))

@@ -228,16 +228,18 @@ def match(
     fast: bool = typer.Option(
         False, "--fast", help="No polish, no reverse check, sampled refinement iterations, duplicate contenders "
         "refined once: about a third of the default's time, less accurate. With --coarse: the same on copies "
-        "decimated to ~1000 vertices, with the reverse check kept (~2.2x pyFM's speed; FAUST_r 1.73 / TOSCA_r 3.30).",
+        "decimated to ~1000 vertices, with the reverse check kept where the forward map scores above 0.75 "
+        "(~2.5-2.9x pyFM's speed; FAUST_r 1.74 / TOSCA_r 3.30).",
     ),
     one_way: bool = typer.Option(
         False, "--one-way", help="Skip the reverse check (the pipeline run target -> source too, its map kept "
-        "where it scores clearly lower): ~40 % less time, less accurate on hard pairs.",
+        "where it scores clearly lower; by default only where the forward map scores above 0.45): up to half "
+        "the time, less accurate on hard pairs.",
     ),
     coarse: bool = typer.Option(
         False, "--coarse", help="Choose the map on copies decimated to ~1500 vertices, then refine it on the "
-        "full meshes (ZoomOut methods): 2.4-3.3x faster than the default, less accurate on the benchmarks "
-        "(FAUST_r 1.93 / TOSCA_r 3.25 against the default's 1.75 / 2.49).",
+        "full meshes (ZoomOut methods): 1.4-2.7x faster than the default, less accurate on the benchmarks "
+        "(FAUST_r 1.93 / TOSCA_r 3.25 against the default's 1.76 / 2.49).",
     ),
     energy: str = typer.Option(
         "auto", "--energy",

@@ -41,7 +41,8 @@ The steps, each timed in ``Correspondence.timings``:
    (:func:`reverse_check`): steps 1-6 run target -> source too, that map is turned round,
    and it replaces the forward map where it scores lower in the reverse check's product
    energy (``PipelineConfig.reverse_weights``; the two directions find and match landmarks
-   with the roles exchanged, and fail on different pairs).
+   with the roles exchanged, and fail on different pairs). Left out where the forward map
+   already scores below ``PipelineConfig.reverse_below`` (:func:`reverse_skipped`).
 8. Optionally (``PipelineConfig.coarse_vertices``, ``ilc match --coarse``), for the ZoomOut
    methods steps 1-7 run on decimated copies of the two shapes and the chosen map is then
    carried to the full meshes and refined there by ZoomOut (:func:`_fine_map`): faster.
@@ -249,6 +250,16 @@ class PipelineConfig:
     up to 1.15 x (victoria2 -> victoria24) or won the energy by far (victoria21 -> victoria25:
     1.40 x the distortion, product 0.09); cat3 -> cat6, made wrong (3.1 -> 7.6), passes at 1.20 x.
     None: no guard. Only used by the previous rule (``reverse_weights=None``).
+    ``reverse_below``: the reverse check only where the forward map's energy (sum form) is at
+    least this, or the pair is scored in the product form (:func:`reverse_skipped`); None: on
+    every pair. Default 0.45: from the full lists made with the check on every pair
+    (``benchmarks/reverse_gate.py`` on ``*.auto_lw5.w*.jsonl``; the pairs whose reverse map it
+    drops rerun, ``*.auto_gate.jsonl``) it leaves out 34 % of FAUST_r pairs and 15 % of TOSCA_r,
+    mean 1.749 -> 1.756 / 2.486 -> 2.488, no map worse by > 0.5; those pairs take about half the
+    time. The lowest forward energy a reverse map improved by > 0.5 was 0.54 (victoria10 ->
+    victoria4; 0.55 would have cost TOSCA_r 2.49 -> 2.54). The energies of the decimated copies
+    are higher: :data:`COARSE_FAST` sets 0.75; ``--coarse`` keeps 0.45 (2 % / 3 % of pairs left
+    out, no mean changed in the third decimal, ``*.coarse_2grid.jsonl``).
     ``reverse_weights``: exponents of the reverse check's product energy, in which both final
     maps are scored source -> target (:func:`reverse_check`); None: the previous rule. Chosen
     with ``benchmarks/reverse_rule.py`` on 62 TOSCA_r pairs
@@ -381,6 +392,7 @@ class PipelineConfig:
     reverse_margin: float = 0.05
     reverse_guard: tuple | None = (1.2, 0.5)
     reverse_weights: dict | None = field(default_factory=lambda: dict(REVERSE_WEIGHTS))
+    reverse_below: float | None = 0.45
     refined_product_weights: dict | None = None
     coarse_vertices: int | None = None
     coarse_factor: float = 1.5
@@ -393,8 +405,8 @@ class PipelineConfig:
 COARSE_VERTICES = 1500
 
 #: Faster settings (see ``refine_target_samples``, ``duplicate_share``, ``k_polish`` and
-#: ``reverse_check``): about a third of the default's time per pair (0.6 of it without the
-#: reverse check), less accurate. ``PipelineConfig(**FAST)``.
+#: ``reverse_check``): about a third of the default's time on a pair the reverse check runs on
+#: (0.6 of it without the reverse check), less accurate. ``PipelineConfig(**FAST)``.
 FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None, "reverse_check": False}
 
 #: ``ilc match --coarse --fast``: :data:`FAST` on copies decimated to ~1000 vertices, but with the
@@ -411,7 +423,13 @@ FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None
 #: limbs exchanged (error 13.7-53.8).
 #: It keeps the previous landmark weight, 10: at the default's 5 (``*.coarse_fast_lw5.jsonl``, every
 #: pair) it was 1.78 / 3.35 against 1.71 / 3.28 (FAUST_r 1 map better by > 0.5, 4 worse; TOSCA_r 9 / 9).
-COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark_weight": 10.0}
+#: The reverse check is left out where the forward map's energy is below 0.75
+#: (``reverse_below``): on those pairs the reverse map was almost never better
+#: (``benchmarks/reverse_gate.py`` on ``*.coarse_fast_2grid.jsonl``, made with the check on every
+#: pair: 40 % of FAUST_r pairs left out, 10 % of TOSCA_r, mean 1.731 -> 1.738 / 3.296 -> 3.297, no
+#: map worse by > 0.5; the lowest forward energy the reverse map improved by > 0.5 was 0.87, the
+#: bodies it turned back the right way round 0.97 and above), and those pairs take ~0.7 of the time.
+COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark_weight": 10.0, "reverse_below": 0.75}
 
 
 @dataclass
@@ -1273,6 +1291,15 @@ def reversed_map(source: Shape, target: Shape, point_map_ts, k: int):
     return C, pointmap_from_fmap(C, et, es)
 
 
+def reverse_skipped(corr: Correspondence, config: PipelineConfig | None = None) -> bool:
+    """Whether :func:`reverse_check` leaves ``corr`` as it is without a reverse run: its energy is in
+    the sum form and below ``reverse_below`` (a map that keeps distances, covers the target and
+    turns few triangles, which the reverse map seldom beats; measured: see :data:`COARSE_FAST`)."""
+    cfg = config or PipelineConfig()
+    return (cfg.reverse_below is not None and corr.energy_form == "sum"
+            and float(corr.energy["energy"]) < cfg.reverse_below)
+
+
 def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Correspondence,
                   method: str = "zoomout", seed: int = 0, config: PipelineConfig | None = None,
                   reverse_selection: Selection | None = None, timer=None,
@@ -1318,6 +1345,11 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
     """
     cfg = config or PipelineConfig()
     timer = timer or _Timer()
+    if reverse_skipped(corr, cfg):
+        nan = float("nan")
+        check = {"kept": False, "skipped": True, "hypothesis": None, "forward_ratio": nan, "reverse_ratio": nan,
+                 "arbiter_ratio": nan, "distortion_ratio": nan, "disagreement": nan}
+        return replace(corr, reverse=check, timings={**corr.timings, **timer.t})
     with timer("reverse"):
         sel_r = reverse_selection or select_hypothesis(target, source, "auto", seed, cfg)
         rev = reverse_run if reverse_run is not None else refine_map(target, source, sel_r, method, seed, cfg)
@@ -1355,7 +1387,7 @@ def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Corr
                 # the energy prefers a limb mirrored now and then (the veto's case): a reverse map
                 # that stretches distances must win the energy by far
                 take = distortion_ratio <= cfg.reverse_guard[0] or product < cfg.reverse_guard[1]
-        check = {"kept": bool(take), "hypothesis": rev.hypothesis, "forward_ratio": float(forward_ratio),
+        check = {"kept": bool(take), "skipped": False, "hypothesis": rev.hypothesis, "forward_ratio": float(forward_ratio),
                  "reverse_ratio": float(reverse_ratio), "arbiter_ratio": float(arbiter_ratio),
                  "distortion_ratio": float(distortion_ratio),
                  "disagreement": _disagreement(source, target, p2p, corr.point_map, seed, 0.05)}
