@@ -489,8 +489,9 @@ class Correspondence:
         <its hypothesis>", and ``score`` and ``alternatives`` are the reverse run's (its energy,
         disagreement on target vertices).
     reverse : dict or None
-        The reverse check (:func:`reverse_check`; None where it did not run): ``kept``, the
-        reverse run's ``hypothesis``, ``arbiter_ratio`` (the turned reverse map's
+        The reverse check (:func:`reverse_check`; None where it did not run): ``kept``,
+        ``skipped`` (True where the forward map scored below ``reverse_below`` and no reverse
+        run was made; the other entries are then None / NaN), the reverse run's ``hypothesis``, ``arbiter_ratio`` (the turned reverse map's
         ``reverse_weights`` energy over the forward map's) and ``forward_ratio`` (the same in
         the selection's energy; kept where the first is < 1 - ``reverse_margin`` and the second
         < 1), ``disagreement`` between the two maps (as in ``alternatives``); and, with
@@ -1294,7 +1295,8 @@ def reversed_map(source: Shape, target: Shape, point_map_ts, k: int):
 def reverse_skipped(corr: Correspondence, config: PipelineConfig | None = None) -> bool:
     """Whether :func:`reverse_check` leaves ``corr`` as it is without a reverse run: its energy is in
     the sum form and below ``reverse_below`` (a map that keeps distances, covers the target and
-    turns few triangles, which the reverse map seldom beats; measured: see :data:`COARSE_FAST`)."""
+    turns few triangles, which the reverse map seldom beats; measured: see
+    ``PipelineConfig.reverse_below`` and :data:`COARSE_FAST`)."""
     cfg = config or PipelineConfig()
     return (cfg.reverse_below is not None and corr.energy_form == "sum"
             and float(corr.energy["energy"]) < cfg.reverse_below)
