@@ -145,10 +145,9 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
             corr = refine_map(sa_run, sb_run, sel, refine, 0, cfg)
             forward = corr
             if mode == "auto" and cfg.reverse_check and refine in REVERSIBLE:
-                if not reverse_skipped(corr, cfg):
-                    corr = reverse_check(sa_run, sb_run, sel, corr, refine, 0, cfg, reverse_selection=reverse_selection())
-                else:
-                    corr = reverse_check(sa_run, sb_run, sel, corr, refine, 0, cfg)
+                # no reverse selection where the check leaves the pair out
+                sel_r = None if reverse_skipped(corr, cfg) else reverse_selection()
+                corr = reverse_check(sa_run, sb_run, sel, corr, refine, 0, cfg, reverse_selection=sel_r)
             final_map = fine(corr.point_map, refine)
             if multires and len(corr.landmark_pairs):
                 src = sa.nearest_vertex(ca.vertices[corr.landmark_pairs[:, 0]])

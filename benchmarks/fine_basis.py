@@ -43,7 +43,7 @@ def main():
 
     from ilc.datasets import open_collection
     from ilc.meshops import subdivide
-    from ilc.pipeline import COARSE_VERTICES, PipelineConfig, TWO_GRID_FACTOR, TWO_GRID_TOLERANCE, coarse_copy
+    from ilc.pipeline import COARSE_VERTICES, TWO_GRID_TOLERANCE, PipelineConfig, _fine_basis_size, coarse_copy
     from ilc.shape import Shape
     from ilc.spectral.basis import interpolation_matrix, laplacian_eigenbasis, refined_eigenbasis
 
@@ -68,7 +68,7 @@ def main():
             t_arpack = time.perf_counter() - t
 
             copy = coarse_copy(shape, PipelineConfig(coarse_vertices=n_copy))
-            m = min(int(np.ceil(TWO_GRID_FACTOR * k)), copy.n_vertices - 1)
+            m = _fine_basis_size(copy, k)
             t = time.perf_counter()
             copy.eigenbasis(m)
             t_copy = time.perf_counter() - t

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -44,8 +45,12 @@ def forward_energy(rec: dict) -> float:
 
 
 def gated(rec: dict, threshold: float) -> tuple[bool, float]:
-    """(left out, error) of one pair under ``reverse_below=threshold`` (sum-form pairs only)."""
-    skip = rec["energy_form"] == "sum" and forward_energy(rec) < threshold
+    """(left out, error) of one pair under ``reverse_below=threshold`` (the pipeline's own rule,
+    :func:`ilc.pipeline.reverse_skipped`, on the forward map's energy)."""
+    from ilc.pipeline import PipelineConfig, reverse_skipped
+
+    forward = SimpleNamespace(energy_form=rec["energy_form"], energy={"energy": forward_energy(rec)})
+    skip = reverse_skipped(forward, PipelineConfig(reverse_below=threshold))
     return skip, float(rec.get("forward_error", rec["error"]) if skip else rec["error"])
 
 

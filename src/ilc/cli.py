@@ -101,12 +101,12 @@ def _note_large(source, target):
 
 def _note_not_decimated(shapes, config, quiet: bool):
     """With ``--coarse``: say which mesh large enough to be decimated could not be (it was used whole)."""
-    from .pipeline import coarse_copy
+    from .pipeline import coarse_copy, wants_coarse_copy
 
-    if quiet or config.coarse_vertices is None:
+    if quiet:
         return
     for shape in shapes:
-        if shape.n_vertices > config.coarse_factor * config.coarse_vertices and coarse_copy(shape, config) is shape:
+        if wants_coarse_copy(shape, config) and coarse_copy(shape, config) is shape:
             typer.echo(f"ilc: note: {shape.name}: the decimation failed; --coarse used the full mesh "
                        f"({shape.n_vertices} vertices)", err=True)
 

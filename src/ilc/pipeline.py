@@ -491,8 +491,8 @@ class Correspondence:
     reverse : dict or None
         The reverse check (:func:`reverse_check`; None where it did not run): ``kept``,
         ``skipped`` (True where the forward map scored below ``reverse_below`` and no reverse
-        run was made; the other entries are then None / NaN), the reverse run's ``hypothesis``, ``arbiter_ratio`` (the turned reverse map's
-        ``reverse_weights`` energy over the forward map's) and ``forward_ratio`` (the same in
+        run was made; the other entries are then None / NaN), the reverse run's
+        ``hypothesis``, ``arbiter_ratio`` (the turned reverse map's ``reverse_weights`` energy over the forward map's) and ``forward_ratio`` (the same in
         the selection's energy; kept where the first is < 1 - ``reverse_margin`` and the second
         < 1), ``disagreement`` between the two maps (as in ``alternatives``); and, with
         ``reverse_weights=None`` (the previous rule, see :func:`reverse_check`),
@@ -1417,6 +1417,13 @@ def _given_pairs(source: Shape, target: Shape, landmarks) -> np.ndarray:
     return pairs
 
 
+def wants_coarse_copy(shape: Shape, config: PipelineConfig) -> bool:
+    """Whether ``shape`` is large enough for :func:`coarse_copy` to decimate it (``coarse_vertices``
+    set and more than ``coarse_factor`` times as many vertices)."""
+    n = config.coarse_vertices
+    return n is not None and shape.n_vertices > config.coarse_factor * n
+
+
 def coarse_copy(shape: Shape, config: PipelineConfig | None = None) -> Shape:
     """The decimated copy of ``shape`` the pipeline chooses its map on (``coarse_vertices``).
 
@@ -1427,7 +1434,7 @@ def coarse_copy(shape: Shape, config: PipelineConfig | None = None) -> Shape:
     """
     cfg = config or PipelineConfig()
     n = cfg.coarse_vertices
-    if n is None or shape.n_vertices <= cfg.coarse_factor * n:
+    if not wants_coarse_copy(shape, cfg):
         return shape
 
     def decimated():
