@@ -51,7 +51,7 @@ def candidates(col, a: str, b: str) -> dict:
     sa, sb = col.shape(a), col.shape(b)
     gt = GroundTruthDistances(sb, col.correspondence(b), f"{col.name}-{b}")
     vts_a = col.correspondence(a)
-    cfg = P.PipelineConfig()
+    cfg = P.PipelineConfig(reverse_below=None)  # both directions' maps on every pair, as the records were made
     sel = P.select_hypothesis(sa, sb, "auto", 0, cfg)
     corr = P.refine_map(sa, sb, sel, "zoomout", 0, cfg)
     sel_r = P.select_hypothesis(sb, sa, "auto", 0, cfg)
