@@ -195,10 +195,20 @@ def worker(args, pairs, out_path):
     cache: dict = {}
     for a, b, run_pyfm_here in pairs:
         rec = evaluate_pair(col, a, b, run_pyfm_here and not args.no_pyfm, cache, tuple(args.modes.split(",")),
-                            parse_overrides(args.set), tuple(args.refines.split(",")))
+                            {**preset(args.preset), **parse_overrides(args.set)}, tuple(args.refines.split(",")))
         with open(out_path, "a") as fh:
             fh.write(json.dumps(rec) + "\n")
         print(a, b, {k: round(v["error"], 2) for k, v in rec["methods"].items()}, flush=True)
+
+
+PRESETS = ("fast", "coarse_fast", "turbo")
+
+
+def preset(name) -> dict:
+    """A named setting of ``ilc.pipeline`` (``FAST``, ``COARSE_FAST``, ``TURBO``) as overrides; {} for None."""
+    import ilc.pipeline
+
+    return {} if name is None else dict(getattr(ilc.pipeline, name.upper()))
 
 
 def parse_overrides(items) -> dict:
@@ -348,6 +358,8 @@ def main():
     ap.add_argument("--report", nargs="*", default=None)
     ap.add_argument("--versus", default=None, metavar="FILE",
                     help="with --report: compare this run's pairs with the merged records of the same pairs")
+    ap.add_argument("--preset", choices=PRESETS, default=None,
+                    help="start from this setting of ilc.pipeline (FAST, COARSE_FAST, TURBO); --set goes on top")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a PipelineConfig field, e.g. --set symmetry_swaps=0")
     ap.add_argument("--refines", default=",".join(REFINES),

@@ -7,14 +7,16 @@ again without the reverse check (``ilc match --one-way``), with ``ilc.pipeline.F
 then refined on the full meshes (``ilc match --coarse``), and with both (``ilc match --coarse
 --fast``, :data:`ilc.pipeline.COARSE_FAST`: the fast settings on the copies, with the reverse check
 where the forward map's energy is at least ``reverse_below``; the last line counts the pairs it
-left out).
+left out), and ``ilc match --turbo`` (:data:`ilc.pipeline.TURBO`, not in the default list).
 pyFM 1.3.1: read both meshes, ``preprocess`` (200 eigenpairs, WKS), 20x20
 functional map with the orientation term, ZoomOut 20 -> 100 at full resolution.
 
-Each pair runs the five ilc variants, then pyFM, alternating, single-threaded; the ratio per pair is
-reported (the machine is shared, so absolute seconds drift; the ratio is the number).
+Each pair runs the ilc variants, then pyFM, alternating, single-threaded; the ratio per pair is
+reported (the machine is shared, so absolute seconds drift; the ratio is the number). With
+``--repeats R`` each pair runs R such rounds and each tool's best time counts (a burst of load
+on the shared machine then costs only the round it hits).
 
-    OMP_NUM_THREADS=1 python benchmarks/correspondence_speed.py [--pairs 5] [--variants c+fast]
+    OMP_NUM_THREADS=1 python benchmarks/correspondence_speed.py [--pairs 5] [--variants c+fast,turbo] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -41,7 +43,9 @@ def main():
     ap.add_argument("--collection", default="FAUST_r")
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--variants", default="ilc,one-way,fast,coarse,c+fast",
-                    help="the ilc variants to run, comma-separated (pyFM always runs)")
+                    help="the ilc variants to run, comma-separated (pyFM always runs): ilc, one-way, fast, "
+                    "coarse, c+fast, turbo")
+    ap.add_argument("--repeats", type=int, default=1, help="rounds per pair; each tool's best time counts")
     args = ap.parse_args()
 
     from pyFM.functional import FunctionalMapping
@@ -49,7 +53,7 @@ def main():
 
     import ilc
     from ilc.datasets import open_collection
-    from ilc.pipeline import COARSE_FAST, COARSE_VERTICES, FAST, PipelineConfig
+    from ilc.pipeline import COARSE_FAST, COARSE_VERTICES, FAST, TURBO, PipelineConfig
     from ilc.evaluation import GroundTruthDistances, map_error
 
     col = open_collection(args.collection)
@@ -58,13 +62,14 @@ def main():
     # the choice made on decimated copies (--coarse), and both (--coarse --fast)
     variants = [("ilc", {}), ("one-way", {"reverse_check": False}), ("fast", dict(FAST)),
                 ("coarse", {"coarse_vertices": COARSE_VERTICES}),
-                ("c+fast", dict(COARSE_FAST))]
+                ("c+fast", dict(COARSE_FAST)), ("turbo", dict(TURBO))]
     wanted = args.variants.split(",")
     if unknown := set(wanted) - {name for name, _ in variants}:
         raise SystemExit(f"unknown variants: {', '.join(sorted(unknown))}")
     variants = [(name, overrides) for name, overrides in variants if name in wanted]
     left_out = {name: 0 for name, _ in variants}  # pairs where reverse_below left the reverse check out
-    print(f"OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}; seconds from two files to the map")
+    rounds = f", best of {args.repeats} rounds" if args.repeats > 1 else ""
+    print(f"OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}; seconds from two files to the map{rounds}")
     print(f"{'pair':<26}" + "".join(f"{name + ' [s]':>14}" for name, _ in variants) + f"{'pyFM [s]':>10}"
           + "".join(f"{name:>9}" for name, _ in variants) + "".join(f"{name + ' err':>13}" for name, _ in variants)
           + f"{'pyFM err':>10}")
@@ -73,23 +78,29 @@ def main():
     for a, b in pairs:
         pa, pb = col.mesh_path(a), col.mesh_path(b)
         gt = GroundTruthDistances(col.shape(b), col.correspondence(b), f"{col.name}-{b}")
-        seconds = {}
-        for name, overrides in variants:
-            t = time.perf_counter()
-            src, tgt = ilc.Shape.from_file(pa), ilc.Shape.from_file(pb)  # nothing cached
-            corr = ilc.correspond(src, tgt, config=PipelineConfig(**overrides))
-            seconds[name] = time.perf_counter() - t
-            left_out[name] += bool(corr.reverse and corr.reverse.get("skipped"))
-            errors[name].append(100 * map_error(corr.point_map, col.correspondence(a), gt))
+        seconds = {name: np.inf for name, _ in variants}
+        maps = {}  # per variant: its point map and whether the reverse check was left out (the same every round)
+        t_pyfm = np.inf
+        for _ in range(max(1, args.repeats)):
+            for name, overrides in variants:
+                t = time.perf_counter()
+                src, tgt = ilc.Shape.from_file(pa), ilc.Shape.from_file(pb)  # nothing cached
+                corr = ilc.correspond(src, tgt, config=PipelineConfig(**overrides))
+                seconds[name] = min(seconds[name], time.perf_counter() - t)
+                maps[name] = (corr.point_map, bool(corr.reverse and corr.reverse.get("skipped")))
 
-        t = time.perf_counter()
-        m_src, m_tgt = TriMesh.load(str(pa)), TriMesh.load(str(pb))
-        model = FunctionalMapping(m_tgt, m_src)  # p2p_21: source -> target
-        model.preprocess(n_descr=100, descr_type="WKS", subsample_step=5, k_process=200, verbose=False)
-        model.fit(K=(20, 20), w_descr=1.0, w_lap=1e-3, w_dcomm=1.0, w_orient=1.0, verbose=False)
-        fm = model.zoomout_refine(nit=16, step=5, verbose=False)
-        p2p = np.asarray(model.get_p2p(fm))
-        t_pyfm = time.perf_counter() - t
+            t = time.perf_counter()
+            m_src, m_tgt = TriMesh.load(str(pa)), TriMesh.load(str(pb))
+            model = FunctionalMapping(m_tgt, m_src)  # p2p_21: source -> target
+            model.preprocess(n_descr=100, descr_type="WKS", subsample_step=5, k_process=200, verbose=False)
+            model.fit(K=(20, 20), w_descr=1.0, w_lap=1e-3, w_dcomm=1.0, w_orient=1.0, verbose=False)
+            fm = model.zoomout_refine(nit=16, step=5, verbose=False)
+            p2p = np.asarray(model.get_p2p(fm))
+            t_pyfm = min(t_pyfm, time.perf_counter() - t)
+        for name, _ in variants:
+            point_map, skipped = maps[name]
+            left_out[name] += skipped
+            errors[name].append(100 * map_error(point_map, col.correspondence(a), gt))
         errors["pyFM"].append(100 * map_error(p2p, col.correspondence(a), gt))
         for name, _ in variants:
             ratios[name].append(t_pyfm / seconds[name])

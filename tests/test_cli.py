@@ -224,6 +224,10 @@ def test_match_config_combines_the_speed_options():
     assert match_config(coarse=True).coarse_vertices == COARSE_VERTICES
     assert not match_config(fast=True, coarse=True, one_way=True).reverse_check
     assert match_config(coarse=True).reverse_check and match_config(coarse=True).k_polish == PipelineConfig().k_polish
+    from ilc.pipeline import TURBO
+
+    turbo = match_config(turbo=True, fast=True, coarse=True)
+    assert all(getattr(turbo, k) == v for k, v in TURBO.items()) and not turbo.reverse_check
     product = match_config("product", fast=True)
     assert product.energy_form == "product" and product.product_gate is None and not product.reverse_check
 
@@ -237,6 +241,15 @@ def test_match_coarse_chooses_on_decimated_copies(monkeypatch):
     assert seen[0].coarse_vertices == pipeline.COARSE_VERTICES
     assert len(res["resolution"]) == 2 and all(1000 < n < 2250 for n in res["resolution"])
     assert {"decimate", "fine"} <= set(res["timings"]) and len(res["landmark_pairs"]) >= 3
+
+
+def test_match_turbo_chooses_on_small_copies_one_way():
+    src, tgt = _example_paths()
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--turbo", "--json"])
+    assert r.exit_code == 0, r.output
+    res = json.loads(r.stdout)
+    assert all(500 < n < 1000 for n in res["resolution"]) and res["reverse"] is None
+    assert "fine" in res["timings"] and len(res["landmark_pairs"]) >= 3
 
 
 def test_match_product_energy_and_bad_energy():

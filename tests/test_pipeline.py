@@ -102,6 +102,26 @@ def test_coarse_option_chooses_on_decimated_copies_and_refines_on_the_full_meshe
     assert _map_error(col, given.point_map, d) < 3.0
 
 
+def test_turbo_chooses_on_small_copies_one_way_and_stays_accurate(example, auto, tmp_path_factory):
+    """``TURBO``: copies of ~700 vertices, no reverse check, no repair round, one subspace step for
+    the full meshes' bases, grid samples for the fine ZoomOut; the map is on the full meshes and
+    close to the default's on this pair (measured 1.26 against 1.31)."""
+    from ilc.pipeline import TURBO
+
+    col, a, b = example
+    corr = correspond(a, b, config=PipelineConfig(**TURBO))
+    ns, nt = corr.resolution
+    assert 500 < ns < 1000 and 500 < nt < 1000
+    assert corr.reverse is None and not ({"reverse", "repair"} & set(corr.timings))
+    assert {"decimate", "fine"} <= set(corr.timings) and corr.fmap.shape == (100, 100)
+    assert corr.point_map.shape == (a.n_vertices,) and len(np.unique(corr.point_map)) > 3000
+    # the fine bases: one step from the copies' eigenvectors, kept under their own key
+    assert (100, ns, 1) in a.__dict__["_memo"]["two_grid_eigenbasis"]
+    d = tmp_path_factory.mktemp("gtt")
+    assert _map_error(col, corr.point_map, d) < _map_error(col, auto.point_map, d) + 0.5
+    assert len(corr.landmark_pairs) >= 3
+
+
 def test_coarse_copy_is_kept_and_skipped_where_it_cannot_help(example, sphere_shape, monkeypatch):
     import ilc.meshops
     from ilc.pipeline import coarse_copy
@@ -218,6 +238,10 @@ def test_bad_arguments(example):
         correspond(a, b, config=PipelineConfig(polish="magic"))
     with pytest.raises(InvalidArgumentError):
         correspond(a, b, config=PipelineConfig(fine_basis="magic", **COARSE))
+    with pytest.raises(InvalidArgumentError):
+        correspond(a, b, config=PipelineConfig(fine_steps=0, **COARSE))
+    with pytest.raises(InvalidArgumentError):
+        correspond(a, b, config=PipelineConfig(refine_sampling="random"))
 
 
 @pytest.mark.parametrize("pair", [("tr_reg_002", "tr_reg_003"), ("tr_reg_042", "tr_reg_048")])

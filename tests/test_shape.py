@@ -161,6 +161,26 @@ def test_interpolation_matrix_rows_are_weights_and_points_keep_their_values():
     np.testing.assert_allclose(P[:5] @ f, f[:5], atol=1e-9)  # a query on a point takes its value
 
 
+def test_small_eigenproblems_are_solved_densely_with_arpacks_answer(monkeypatch):
+    """Where ``n <= DENSE_FACTOR * k`` LAPACK solves the eigenproblem: the eigenvalues and the span
+    of the complete multiplets (l <= 5: 36 functions on a sphere) are ARPACK's, M-orthonormal."""
+    from ilc.spectral import basis
+
+    shape = Shape(*icosphere(2), name="ico2")  # 162 vertices
+    L, M = shape.laplacian
+    mass = M.diagonal()
+    k = 40
+    assert shape.n_vertices <= basis.DENSE_FACTOR * k
+    w, V = basis.laplacian_eigenbasis(L, M, k)
+    monkeypatch.setattr(basis, "DENSE_FACTOR", 0)  # ARPACK
+    w_arpack, V_arpack = basis.laplacian_eigenbasis(L, M, k)
+    np.testing.assert_allclose(w[1:], w_arpack[1:], rtol=1e-8)
+    assert w[0] == pytest.approx(0.0, abs=1e-10)
+    np.testing.assert_allclose(V.T @ (mass[:, None] * V), np.eye(k), atol=1e-10)
+    overlap = np.linalg.svd(V_arpack[:, :36].T @ (mass[:, None] * V[:, :36]), compute_uv=False)
+    assert overlap.min() > 1 - 1e-8
+
+
 def test_two_grid_eigenbasis_from_a_coarse_sphere_matches_arpack():
     """A coarse sphere's eigenvectors interpolated to a finer one and improved by subspace
     iteration: eigenvalues and the span of the first 16 (the complete multiplets l <= 3) as
@@ -195,3 +215,11 @@ def test_two_grid_eigenbasis_from_a_coarse_sphere_matches_arpack():
         refined_eigenbasis(L, M, start, 34)
     with pytest.raises(InvalidArgumentError):
         refined_eigenbasis(L, M, start, 25, steps=0)
+    # a given shift (here the coarse copy's first non-zero eigenvalue) skips the start's own
+    # Rayleigh-Ritz; one step then lands as close to ARPACK's eigenvalues as with it
+    w1, X1, _ = refined_eigenbasis(L, M, start, 25, steps=1, tol=None)
+    ws, Xs, _ = refined_eigenbasis(L, M, start, 25, steps=1, tol=None, shift=coarse.eigenbasis(33)[0][1])
+    np.testing.assert_allclose(Xs.T @ (mass[:, None] * Xs), np.eye(25), atol=1e-8)
+    err_1 = np.abs(w1[1:] - ev[1:25]) / ev[1:25]
+    err_s = np.abs(ws[1:] - ev[1:25]) / ev[1:25]
+    assert err_s.max() < 2 * err_1.max() and err_s.max() < 1e-2

@@ -231,6 +231,27 @@ def test_euclidean_farthest_point_sampling_takes_the_farthest_point_each_step(di
     assert sorted(rf.farthest_point_sampling(X, 1000, seed=0)) == list(range(300))
 
 
+def test_grid_sampling_spreads_about_n_samples_like_farthest_points():
+    """One sample per occupied grid cell: about the number asked for, distinct and sorted, covering
+    the points about as well as a farthest-point sample of the same size; seeded."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(0)
+    X = rng.standard_normal((4000, 3))
+    X /= np.linalg.norm(X, axis=1, keepdims=True)  # a sphere's surface, like a mesh's vertices
+    s = rf.grid_sampling(X, 400, seed=1)
+    assert abs(len(s) - 400) <= 8 and np.all(np.diff(s) > 0)
+    f = rf.farthest_point_sampling(X, len(s), seed=1)
+    cover_grid = cKDTree(X[s]).query(X)[0]
+    cover_fps = cKDTree(X[f]).query(X)[0]
+    assert cover_grid.max() < 2.0 * cover_fps.max() and cover_grid.mean() < 1.25 * cover_fps.mean()
+    np.testing.assert_array_equal(rf.grid_sampling(X, 400, seed=1), s)
+    assert not np.array_equal(rf.grid_sampling(X, 400, seed=2), s)
+    np.testing.assert_array_equal(rf.grid_sampling(X, 5000), np.arange(4000))
+    with pytest.raises(InvalidArgumentError):
+        rf.grid_sampling(X, 0)
+
+
 def test_refine_samples_of_every_vertex_are_all_vertices(starfish):
     from ilc.pipeline import _refine_samples
 
@@ -238,6 +259,7 @@ def test_refine_samples_of_every_vertex_are_all_vertices(starfish):
                                   np.arange(starfish.n_vertices))
     part = _refine_samples(starfish, 50, 0)
     np.testing.assert_array_equal(part, np.sort(rf.farthest_point_sampling(starfish.vertices, 50, 0)))
+    np.testing.assert_array_equal(_refine_samples(starfish, 50, 0, "grid"), rf.grid_sampling(starfish.vertices, 50, 0))
 
 
 def test_desc_weights_favour_the_weighted_descriptor(starfish, starfish_copy):

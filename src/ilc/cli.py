@@ -185,20 +185,23 @@ def landmarks(
 
 
 def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = False, one_way: bool = False,
-                 coarse: bool = False):
+                 coarse: bool = False, turbo: bool = False):
     """The :class:`ilc.pipeline.PipelineConfig` of ``ilc match`` with these options.
 
     ``--fast`` is :data:`ilc.pipeline.FAST`, ``--coarse`` sets ``coarse_vertices`` to
     :data:`ilc.pipeline.COARSE_VERTICES`; both together are :data:`ilc.pipeline.COARSE_FAST`
     (smaller copies, and the reverse check kept: cheap on the copies, and without it bodies come
     out turned round there); ``--one-way`` turns the reverse check off in every case.
+    ``--turbo`` is :data:`ilc.pipeline.TURBO` whatever ``--fast`` and ``--coarse`` say.
     """
-    from .pipeline import COARSE_FAST, COARSE_VERTICES, FAST, PipelineConfig
+    from .pipeline import COARSE_FAST, COARSE_VERTICES, FAST, TURBO, PipelineConfig
 
     config = PipelineConfig() if energy == "auto" else PipelineConfig(energy_form=energy, product_gate=None)
     if no_repair:
         config.relocate_swaps, config.repair_rounds = False, 0
-    if fast:
+    if turbo:
+        config = replace(config, **TURBO)
+    elif fast:
         config = replace(config, **(COARSE_FAST if coarse else FAST))
     elif coarse:
         config.coarse_vertices = COARSE_VERTICES
@@ -241,6 +244,11 @@ def match(
         "full meshes (ZoomOut methods): 1.4-2.7x faster than the default, less accurate on the benchmarks "
         "(FAUST_r 1.93 / TOSCA_r 3.25 against the default's 1.76 / 2.49).",
     ),
+    turbo: bool = typer.Option(
+        False, "--turbo", help="The fastest setting: --coarse --fast on copies of ~700 vertices, without the "
+        "reverse check and the repair round: ~5x pyFM's speed (median of ten pairs), less accurate than the "
+        "default (full lists FAUST_r 2.58 / TOSCA_r 4.07; pyFM 6.62 / 5.21 on every third pair).",
+    ),
     energy: str = typer.Option(
         "auto", "--energy",
         help="Verification energy: auto (default: the sum, or the product where the shapes differ in parts), "
@@ -269,12 +277,12 @@ def match(
                 _fail(f"{lm}: expected two integers per line (source vertex, target vertex)")
             # file indices -> indices of the kept meshes
             lm = _to_internal_pairs(pairs, source, target, lm)
-        if not (coarse or quiet or json_out) and method in REVERSIBLE:  # the methods --coarse helps
+        if not (coarse or turbo or quiet or json_out) and method in REVERSIBLE:  # the methods --coarse helps
             _note_large(source, target)
         prog.stage("landmarks, verification, refinement")
         if energy not in ("auto", "sum", "product"):
             _fail(f"unknown energy '{energy}' (choose from auto, sum, product)")
-        config = match_config(energy, no_repair=no_repair, fast=fast, one_way=one_way, coarse=coarse)
+        config = match_config(energy, no_repair=no_repair, fast=fast, one_way=one_way, coarse=coarse, turbo=turbo)
         corr = correspond(source, target, method=method, landmarks=lm, seed=seed, config=config)
         prog.close()
         point_map = target.input_index[corr.point_map]

@@ -70,6 +70,7 @@ METHODS = ("zoomout", "fast_zoomout", "icp", "fmap", "hkm")
 REVERSIBLE = ("zoomout", "fast_zoomout")
 #: Polishes of the kept map (``PipelineConfig.polish``).
 POLISHES = ("zoomout", "bijective")
+REFINE_SAMPLINGS = ("fps", "grid")
 ENERGY_KEYS = ("energy", "distortion", "flipped", "uncovered", "descriptor", "curvature")
 
 
@@ -316,6 +317,21 @@ class PipelineConfig:
     TOSCA_r 3.25 (ARPACK 1.93 / 3.24), ``--coarse --fast`` 1.73 / 3.30 (1.71 / 3.28), no map
     changed by > 0.5; ``--coarse --fast`` 1.8x -> 2.2x pyFM's speed (``benchmarks/fine_basis.py``
     for the solvers alone: 1.6-2.6x faster than ARPACK at 5k-80k vertices).
+    ``fine_steps``: subspace-iteration steps of the "two_grid" bases. 2 (default): two, up to
+    four while the residual exceeds ``0.2``, ARPACK beyond. 1 (:data:`TURBO`): exactly one, kept
+    whatever its residual (~0.25 on FAUST_r shapes), the shift taken from the copy's first
+    eigenvalue instead of the start's own Rayleigh-Ritz pairs; ~0.1 s less a pair. Measured with
+    ``--coarse --fast`` on the first 51 FAUST_r / 70 TOSCA_r pairs (a scratch run, stopped there):
+    mean error x100 1.61 -> 1.65 / 3.26 -> 3.29, no map changed by > 0.5. Steps of 0 (the
+    interpolated eigenvectors' own Rayleigh-Ritz pairs) made maps clearly worse (FAUST_r
+    tr_reg_000 -> tr_reg_006 2.1 -> 11.2) and are refused.
+    ``refine_sampling``: how the sampled ZoomOut iterations on meshes larger than
+    ``refine_samples`` pick their samples: "fps" (default), Euclidean farthest points, or
+    "grid" (:data:`TURBO`), one vertex per cell of a cubic grid
+    (:func:`ilc.spectral.refine.grid_sampling`; ~15 ms against ~100 ms for the 2000 + 3000
+    samples of a 5k pair). On every 5th pair of both lists with the other :data:`TURBO` settings
+    the mean error was the same (FAUST_r 1.837 -> 1.835, TOSCA_r 4.163 -> 4.168), no map changed
+    by > 0.5.
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -372,6 +388,7 @@ class PipelineConfig:
     guard_samples: int = 100
     sampled_refine: bool = True
     refine_samples: int = 2000
+    refine_sampling: str = "fps"
     refine_target_samples: int | None = None
     duplicate_share: float | None = None
     duplicate_radius: float = 0.05
@@ -399,6 +416,7 @@ class PipelineConfig:
     fine_k0: int = 50
     fine_step: int = 10
     fine_basis: str = "two_grid"
+    fine_steps: int = 2
 
 
 #: ``coarse_vertices`` of ``ilc match --coarse`` (the benchmarked size of the decimated copies)
@@ -430,6 +448,17 @@ FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None
 #: map worse by > 0.5; the lowest forward energy the reverse map improved by > 0.5 was 0.87, the
 #: bodies it turned back the right way round 0.97 and above), and those pairs take ~0.7 of the time.
 COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark_weight": 10.0, "reverse_below": 0.75}
+
+#: ``ilc match --turbo``: :data:`COARSE_FAST` on copies of ~700 vertices, without the reverse check
+#: and the repair round, the veto among the ``recheck`` maps only (``veto_depth``), one
+#: subspace-iteration step for the full meshes' bases (``fine_steps``) and grid samples for their
+#: ZoomOut (``refine_sampling``). The fastest setting: 5.2x / 5.0x pyFM's speed (median of ten
+#: FAUST_r / TOSCA_r pairs, ``benchmarks/correspondence_speed.py --variants c+fast,turbo``; c+fast
+#: 3.0x / 2.0x in the same runs). Full lists (``benchmarks/results/*.turbo.jsonl``): FAUST_r 2.58,
+#: TOSCA_r 4.07 (:data:`COARSE_FAST` 1.74 / 3.30, pyFM 6.62 / 5.21 on every third pair); without the
+#: reverse check more maps come out flipped or turned round (FAUST_r 5 maps above 5, TOSCA_r 41).
+TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_check": False, "repair_rounds": 0, "veto_depth": 3,
+         "fine_steps": 1, "refine_sampling": "grid"}
 
 
 @dataclass
@@ -628,14 +657,17 @@ def _init_fmap(target, source, st, ss, pairs, cfg: PipelineConfig, orient_cache:
     )
 
 
-def _refine_samples(shape: Shape, n: int, seed: int) -> np.ndarray:
-    """Euclidean farthest-point samples of a shape, sorted, computed once per (n, seed) and kept
-    on it; every vertex where ``n`` is at least the vertex count (a decimated copy)."""
-    from .spectral.refine import farthest_point_sampling
+def _refine_samples(shape: Shape, n: int, seed: int, how: str = "fps") -> np.ndarray:
+    """Well-spread vertex samples of a shape, sorted, computed once per (n, seed, how) and kept
+    on it: Euclidean farthest-point samples (``how="fps"``) or one per grid cell (``"grid"``,
+    :func:`ilc.spectral.refine.grid_sampling`); every vertex where ``n`` is at least the vertex
+    count (a decimated copy)."""
+    from .spectral.refine import farthest_point_sampling, grid_sampling
 
     if n >= shape.n_vertices:  # every vertex: the sorted sample is known without the O(n^2) loop
         return np.arange(shape.n_vertices, dtype=np.int64)
-    return shape.memo("refine_samples", (n, seed), lambda: np.sort(farthest_point_sampling(shape.vertices, n, seed)))
+    sample = grid_sampling if how == "grid" else farthest_point_sampling
+    return shape.memo("refine_samples", (n, seed, how), lambda: np.sort(sample(shape.vertices, n, seed)))
 
 
 def _ranking(name: str, energy: dict, cfg: PipelineConfig, cheap: bool = False) -> float:
@@ -1087,9 +1119,10 @@ def _zoomout_to(source: Shape, target: Shape, C, target_evecs, source_evecs, sou
 
     if not sampled:
         return zoomout(C, target_evecs, source_evecs, source_mass, k, step=cfg.zoomout_step)
-    rows = None if cfg.refine_target_samples is None else _refine_samples(target, cfg.refine_target_samples, seed)
+    how = cfg.refine_sampling
+    rows = None if cfg.refine_target_samples is None else _refine_samples(target, cfg.refine_target_samples, seed, how)
     return fast_zoomout(C, target_evecs, source_evecs, None, k, step=cfg.zoomout_step,
-                        samples=_refine_samples(source, cfg.refine_samples, seed), source_samples=rows,
+                        samples=_refine_samples(source, cfg.refine_samples, seed, how), source_samples=rows,
                         final_method=final_method)
 
 
@@ -1506,12 +1539,17 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
         L, M = shape.laplacian
         start = interpolation_matrix(coarse.vertices, shape.vertices) @ coarse.eigenbasis(m)[1]
         try:
-            _, evecs, residual = refined_eigenbasis(L, M, start, k, steps=2, max_steps=4, tol=TWO_GRID_TOLERANCE)
+            if cfg.fine_steps >= 2:
+                _, evecs, residual = refined_eigenbasis(L, M, start, k, steps=cfg.fine_steps, max_steps=4,
+                                                        tol=TWO_GRID_TOLERANCE)
+            else:  # one step, kept whatever its residual (~0.25 on FAUST_r shapes: see fine_steps)
+                _, evecs, _ = refined_eigenbasis(L, M, start, k, steps=1, tol=None, shift=coarse.eigenbasis(m)[0][1])
+                residual = 0.0
         except np.linalg.LinAlgError:  # a start block without full rank: solve from scratch
             return shape.eigenbasis(k)[1]
         return evecs if residual <= TWO_GRID_TOLERANCE else shape.eigenbasis(k)[1]
 
-    return shape.memo("two_grid_eigenbasis", (k, coarse.n_vertices), solve, max_entries=4)
+    return shape.memo("two_grid_eigenbasis", (k, coarse.n_vertices, cfg.fine_steps), solve, max_entries=4)
 
 
 def _fine_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map,
@@ -1583,6 +1621,10 @@ def correspond(
         raise InvalidArgumentError(f"polish must be one of {', '.join(POLISHES)}, got {cfg.polish!r}")
     if cfg.fine_basis not in FINE_BASES:
         raise InvalidArgumentError(f"fine_basis must be one of {', '.join(FINE_BASES)}, got {cfg.fine_basis!r}")
+    if int(cfg.fine_steps) != cfg.fine_steps or cfg.fine_steps < 1:
+        raise InvalidArgumentError(f"fine_steps must be a whole number >= 1, got {cfg.fine_steps!r}")
+    if cfg.refine_sampling not in REFINE_SAMPLINGS:
+        raise InvalidArgumentError(f"refine_sampling must be one of {', '.join(REFINE_SAMPLINGS)}, got {cfg.refine_sampling!r}")
     if method not in METHODS:
         raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     timer = _Timer()

@@ -18,7 +18,9 @@ def laplacian_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, seed: int = 0):
     k : int
         Number of eigenpairs.
     seed : int
-        Seeds the Lanczos start vector, so the basis (signs included) is reproducible.
+        Seeds the Lanczos start vector, so the basis (signs included) is reproducible. Where
+        ``n <= DENSE_FACTOR * k`` the problem is solved densely instead (LAPACK, deterministic;
+        faster there, measured below).
 
     Returns
     -------
@@ -26,6 +28,8 @@ def laplacian_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, seed: int = 0):
     evecs : (n, k) float64, M-orthonormal
     """
     n = L.shape[0]
+    if n <= DENSE_FACTOR * k:
+        return _dense_eigenbasis(L, M, k)
     v0 = np.random.default_rng(seed).standard_normal(n)
     # shift-invert around a small negative sigma: L - sigma M is positive definite
     sigma = -1e-8 * abs(L.diagonal()).mean()
@@ -43,6 +47,23 @@ def laplacian_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, seed: int = 0):
     evals, evecs = evals[order], evecs[:, order]
     evals[0] = max(evals[0], 0.0)
     return evals, evecs
+
+
+#: :func:`laplacian_eigenbasis` solves densely where ``n <= DENSE_FACTOR * k``. Measured single
+#: threaded, k = 130: 0.047 s against ARPACK's 0.145 s at 500 vertices, 0.073 / 0.105 at 700,
+#: 0.10 / 0.12 at 850; k = 60: 0.033 / 0.060 at 500 but 0.048 / 0.042 at 700.
+DENSE_FACTOR = 6
+
+
+def _dense_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int):
+    """:func:`laplacian_eigenbasis` by LAPACK on the dense ``M^-1/2 L M^-1/2`` (small meshes)."""
+    r = 1.0 / np.sqrt(np.asarray(M.diagonal()).ravel())
+    A = (L.toarray() * r[:, None]) * r[None, :]
+    k = min(k, A.shape[0])
+    evals, U = la.eigh(0.5 * (A + A.T), subset_by_index=[0, k - 1], driver="evr", check_finite=False)
+    evals = evals.copy()
+    evals[0] = max(evals[0], 0.0)
+    return evals, U * r[:, None]
 
 
 def eigenvalues_below(L: sp.spmatrix, M: sp.spmatrix, s: float) -> int:
@@ -85,7 +106,7 @@ def interpolation_matrix(points: np.ndarray, queries: np.ndarray, n_neighbors: i
 
 
 def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int, steps: int = 2,
-                       max_steps: int = 4, tol: float | None = 0.02):
+                       max_steps: int = 4, tol: float | None = 0.02, shift: float | None = None):
     """Smallest ``k`` eigenpairs of ``L phi = lambda M phi`` by subspace iteration from ``start``.
 
     A two-grid eigensolver: ``start`` holds ``m > k`` approximations of the first eigenvectors,
@@ -111,6 +132,10 @@ def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int
     steps, max_steps : int
         At least one step.
     tol : float or None
+    shift : float, optional
+        An estimate of the first non-zero eigenvalue (e.g. the decimated copy's). Given, the
+        start's own Rayleigh-Ritz pairs are not computed: the first step's span is the same
+        either way, they only set the shift (saves ~25 ms a shape at 5k vertices, m = 130).
 
     Returns
     -------
@@ -134,20 +159,24 @@ def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int
         w, U = la.eigh(0.5 * (A + A.T), 0.5 * (B + B.T))
         return w, Y @ U
 
-    w, V = ritz(X)
-    # shift by about the first non-zero eigenvalue: L - sigma M is positive definite, and the
-    # constant direction is not amplified ~1e8 times over the others (it would swamp the block)
-    sigma = -max(float(w[1]) if m > 1 else 0.0, 1e-8 * abs(L.diagonal()).mean())
-    # SymmetricMode with a minimum-degree ordering of A + A^T: the fill of a Cholesky factor
-    lu = sla.splu((L - sigma * M).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                  options={"SymmetricMode": True})
-
     def worst(w, V):
         lam = np.maximum(w[:k], 0.0)
         R = L @ V[:, :k] - (mass[:, None] * V[:, :k]) * lam
         res = np.sqrt(np.einsum("ij,ij->j", R, R / mass[:, None]))
         scale = np.maximum(lam, lam[1] if k > 1 else 1.0)
         return float(np.max((res / scale)[1:])) if k > 1 else 0.0
+
+    if shift is None:
+        w, V = ritz(X)
+        shift = float(w[1]) if m > 1 else 0.0
+    else:
+        V = X
+    # shift by about the first non-zero eigenvalue: L - sigma M is positive definite, and the
+    # constant direction is not amplified ~1e8 times over the others (it would swamp the block)
+    sigma = -max(float(shift), 1e-8 * abs(L.diagonal()).mean())
+    # SymmetricMode with a minimum-degree ordering of A + A^T: the fill of a Cholesky factor
+    lu = sla.splu((L - sigma * M).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                  options={"SymmetricMode": True})
 
     done, residual = 0, np.inf
     while True:

@@ -181,6 +181,62 @@ def farthest_point_sampling(points, n_samples: int, seed: int = 0) -> np.ndarray
     return out
 
 
+def grid_sampling(points, n_samples: int, seed: int = 0) -> np.ndarray:
+    """About ``n_samples`` well-spread rows of ``points``: one per occupied cell of a cubic grid.
+
+    The cell size is found by bisection so that the occupied cells number ``n_samples`` within
+    2 % (or as close as 24 halvings get); each cell contributes the point nearest its centre.
+    A spread like :func:`farthest_point_sampling`'s (no two samples in one cell, no empty
+    region larger than a cell) at a fraction of its cost: ~5 ms against ~60 ms for 3000 of
+    5000 vertices, single thread (the farthest-point loop runs one numpy pass per sample).
+
+    Parameters
+    ----------
+    points : (n, 3) array
+    n_samples : int
+    seed : int
+        Shifts the grid (a seeded offset within one cell).
+
+    Returns
+    -------
+    (m,) int64, sorted distinct indices, ``m`` within ~2 % of ``min(n_samples, n)``
+    """
+    X = np.asarray(points, dtype=np.float64)
+    n = len(X)
+    s = min(int(n_samples), n)
+    if s < 1:
+        raise InvalidArgumentError(f"n_samples must be >= 1, got {n_samples}")
+    if s == n:
+        return np.arange(n, dtype=np.int64)
+    lo_corner = X.min(axis=0)
+    extent = float(np.max(X.max(axis=0) - lo_corner)) or 1.0
+    offset = np.random.default_rng(seed).random(X.shape[1])
+
+    def cells(h):
+        u = (X - lo_corner) / h + offset
+        q = np.floor(u).astype(np.int64)
+        q -= q.min(axis=0)
+        return np.ravel_multi_index(q.T, q.max(axis=0) + 1), u - np.floor(u)
+
+    lo, hi = extent * 1e-4, extent  # cell sizes giving too many / too few samples
+    best = None
+    for _ in range(24):
+        h = np.sqrt(lo * hi)
+        key, frac = cells(h)
+        count = len(np.unique(key))
+        if best is None or abs(count - s) < abs(best[2] - s):
+            best = (key, frac, count)
+        if abs(count - s) <= 0.02 * s:
+            break
+        lo, hi = (h, hi) if count > s else (lo, h)
+    key, frac, _ = best
+    d = np.einsum("ij,ij->i", frac - 0.5, frac - 0.5)  # squared distance to the cell's centre / h^2
+    order = np.lexsort((d, key))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = key[order][1:] != key[order][:-1]
+    return np.sort(order[first])
+
+
 def fast_zoomout(
     C12,
     evecs1,
