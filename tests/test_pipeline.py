@@ -91,7 +91,7 @@ def test_coarse_option_chooses_on_decimated_copies_and_refines_on_the_full_meshe
     assert _map_error(col, corr.point_map, d) < _map_error(col, auto.point_map, d) + 0.2
     # the fine ZoomOut's bases are the two-grid ones, kept apart from the exact (cached) basis,
     # and span what ARPACK's do
-    two_grid = a.__dict__["_memo"]["two_grid_eigenbasis"][(150, ns)]
+    two_grid = a.__dict__["_memo"]["two_grid_eigenbasis"][(150, ns, 2)]
     _, exact = a.eigenbasis(150)
     mass = a.laplacian[1].diagonal()
     assert two_grid.shape == exact.shape and not np.allclose(np.abs(two_grid), np.abs(exact), atol=1e-6)
