@@ -70,6 +70,7 @@ METHODS = ("zoomout", "fast_zoomout", "icp", "fmap", "hkm")
 REVERSIBLE = ("zoomout", "fast_zoomout")
 #: Polishes of the kept map (``PipelineConfig.polish``).
 POLISHES = ("zoomout", "bijective")
+#: Samples of the sampled ZoomOut iterations (``PipelineConfig.refine_sampling``).
 REFINE_SAMPLINGS = ("fps", "grid")
 ENERGY_KEYS = ("energy", "distortion", "flipped", "uncovered", "descriptor", "curvature")
 
@@ -1621,7 +1622,7 @@ def correspond(
         raise InvalidArgumentError(f"polish must be one of {', '.join(POLISHES)}, got {cfg.polish!r}")
     if cfg.fine_basis not in FINE_BASES:
         raise InvalidArgumentError(f"fine_basis must be one of {', '.join(FINE_BASES)}, got {cfg.fine_basis!r}")
-    if int(cfg.fine_steps) != cfg.fine_steps or cfg.fine_steps < 1:
+    if not isinstance(cfg.fine_steps, (int, np.integer)) or cfg.fine_steps < 1:
         raise InvalidArgumentError(f"fine_steps must be a whole number >= 1, got {cfg.fine_steps!r}")
     if cfg.refine_sampling not in REFINE_SAMPLINGS:
         raise InvalidArgumentError(f"refine_sampling must be one of {', '.join(REFINE_SAMPLINGS)}, got {cfg.refine_sampling!r}")

@@ -18,7 +18,7 @@ from .descriptors import (
 )
 from .fmap import fit_functional_map, fmap_energy, multiplicative_operators
 from .operators import face_gradient_operator, orientation_operator, spectral_orientation_operators
-from .refine import fast_zoomout, farthest_point_sampling, hkm_pointmap, icp_refine, zoomout
+from .refine import fast_zoomout, farthest_point_sampling, grid_sampling, hkm_pointmap, icp_refine, zoomout
 
 __all__ = [
     "laplacian_eigenbasis",
@@ -43,5 +43,6 @@ __all__ = [
     "zoomout",
     "fast_zoomout",
     "farthest_point_sampling",
+    "grid_sampling",
     "hkm_pointmap",
 ]

@@ -20,7 +20,7 @@ def laplacian_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, seed: int = 0):
     seed : int
         Seeds the Lanczos start vector, so the basis (signs included) is reproducible. Where
         ``n <= DENSE_FACTOR * k`` the problem is solved densely instead (LAPACK, deterministic;
-        faster there, measured below).
+        faster there, see :data:`DENSE_FACTOR`).
 
     Returns
     -------

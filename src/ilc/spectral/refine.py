@@ -21,6 +21,7 @@ __all__ = [
     "fast_zoomout",
     "bijective_zoomout",
     "farthest_point_sampling",
+    "grid_sampling",
     "hkm_pointmap",
 ]
 
