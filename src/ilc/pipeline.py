@@ -329,7 +329,7 @@ class PipelineConfig:
     ``refine_sampling``: how the sampled ZoomOut iterations on meshes larger than
     ``refine_samples`` pick their samples: "fps" (default), Euclidean farthest points, or
     "grid" (:data:`TURBO`), one vertex per cell of a cubic grid
-    (:func:`ilc.spectral.refine.grid_sampling`; ~15 ms against ~100 ms for the 2000 + 3000
+    (:func:`ilc.spectral.refine.grid_sampling`; ~30 ms against ~110 ms for the 2000 + 3000
     samples of a 5k pair). On every 5th pair of both lists with the other :data:`TURBO` settings
     the mean error was the same (FAUST_r 1.837 -> 1.835, TOSCA_r 4.163 -> 4.168), no map changed
     by > 0.5.
@@ -1539,16 +1539,16 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
 
         L, M = shape.laplacian
         start = interpolation_matrix(coarse.vertices, shape.vertices) @ coarse.eigenbasis(m)[1]
+        # fine_steps=1: that one step, kept whatever its residual (~0.25 on FAUST_r shapes), its
+        # shift the copy's first eigenvalue (no Rayleigh-Ritz of the start needed to set it)
+        one = cfg.fine_steps == 1
         try:
-            if cfg.fine_steps >= 2:
-                _, evecs, residual = refined_eigenbasis(L, M, start, k, steps=cfg.fine_steps, max_steps=4,
-                                                        tol=TWO_GRID_TOLERANCE)
-            else:  # one step, kept whatever its residual (~0.25 on FAUST_r shapes: see fine_steps)
-                _, evecs, _ = refined_eigenbasis(L, M, start, k, steps=1, tol=None, shift=coarse.eigenbasis(m)[0][1])
-                residual = 0.0
+            _, evecs, residual = refined_eigenbasis(
+                L, M, start, k, steps=cfg.fine_steps, max_steps=4, tol=None if one else TWO_GRID_TOLERANCE,
+                shift=coarse.eigenbasis(m)[0][1] if one else None)
         except np.linalg.LinAlgError:  # a start block without full rank: solve from scratch
             return shape.eigenbasis(k)[1]
-        return evecs if residual <= TWO_GRID_TOLERANCE else shape.eigenbasis(k)[1]
+        return evecs if one or residual <= TWO_GRID_TOLERANCE else shape.eigenbasis(k)[1]
 
     return shape.memo("two_grid_eigenbasis", (k, coarse.n_vertices, cfg.fine_steps), solve, max_entries=4)
 

@@ -186,10 +186,12 @@ def grid_sampling(points, n_samples: int, seed: int = 0) -> np.ndarray:
     """About ``n_samples`` well-spread rows of ``points``: one per occupied cell of a cubic grid.
 
     The cell size is found by bisection so that the occupied cells number ``n_samples`` within
-    2 % (or as close as 24 halvings get); each cell contributes the point nearest its centre.
-    A spread like :func:`farthest_point_sampling`'s (no two samples in one cell, no empty
-    region larger than a cell) at a fraction of its cost: ~5 ms against ~60 ms for 3000 of
-    5000 vertices, single thread (the farthest-point loop runs one numpy pass per sample).
+    2 % (or as close as 24 halvings get); each cell contributes the point nearest its centre,
+    so every point lies within one cell diagonal of a sample. A spread close to
+    :func:`farthest_point_sampling`'s (on a FAUST_r shape the same mean distance to the nearest
+    sample, a largest one 1.5x as long) at a fraction of its cost: ~16 ms against 60-140 ms for
+    2000 or 3000 of 5000 vertices, single thread (the farthest-point loop runs one numpy pass
+    per sample).
 
     Parameters
     ----------
@@ -215,9 +217,10 @@ def grid_sampling(points, n_samples: int, seed: int = 0) -> np.ndarray:
 
     def cells(h):
         u = (X - lo_corner) / h + offset
-        q = np.floor(u).astype(np.int64)
+        cell = np.floor(u)
+        q = cell.astype(np.int64)
         q -= q.min(axis=0)
-        return np.ravel_multi_index(q.T, q.max(axis=0) + 1), u - np.floor(u)
+        return np.ravel_multi_index(q.T, q.max(axis=0) + 1), u - cell
 
     lo, hi = extent * 1e-4, extent  # cell sizes giving too many / too few samples
     best = None
@@ -232,9 +235,10 @@ def grid_sampling(points, n_samples: int, seed: int = 0) -> np.ndarray:
         lo, hi = (h, hi) if count > s else (lo, h)
     key, frac, _ = best
     d = np.einsum("ij,ij->i", frac - 0.5, frac - 0.5)  # squared distance to the cell's centre / h^2
-    order = np.lexsort((d, key))
+    order = np.lexsort((d, key))  # by cell, nearest to the centre first
+    sorted_keys = key[order]
     first = np.ones(len(order), dtype=bool)
-    first[1:] = key[order][1:] != key[order][:-1]
+    first[1:] = sorted_keys[1:] != sorted_keys[:-1]
     return np.sort(order[first])
 
 
