@@ -223,3 +223,9 @@ def test_two_grid_eigenbasis_from_a_coarse_sphere_matches_arpack():
     err_1 = np.abs(w1[1:] - ev[1:25]) / ev[1:25]
     err_s = np.abs(ws[1:] - ev[1:25]) / ev[1:25]
     assert err_s.max() < 2 * err_1.max() and err_s.max() < 1e-2
+    # residual=False: the same pairs, the residual not computed
+    wn, Xn, res_n = refined_eigenbasis(L, M, start, 25, steps=2, tol=None, residual=False)
+    w2, X2, _ = refined_eigenbasis(L, M, start, 25, steps=2, tol=None)
+    np.testing.assert_array_equal(wn, w2)
+    np.testing.assert_array_equal(Xn, X2)
+    assert np.isnan(res_n) and np.isfinite(residuals[1])

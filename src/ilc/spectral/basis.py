@@ -106,7 +106,8 @@ def interpolation_matrix(points: np.ndarray, queries: np.ndarray, n_neighbors: i
 
 
 def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int, steps: int = 2,
-                       max_steps: int = 4, tol: float | None = 0.02, shift: float | None = None):
+                       max_steps: int = 4, tol: float | None = 0.02, shift: float | None = None,
+                       residual: bool = True):
     """Smallest ``k`` eigenpairs of ``L phi = lambda M phi`` by subspace iteration from ``start``.
 
     A two-grid eigensolver: ``start`` holds ``m > k`` approximations of the first eigenvectors,
@@ -136,13 +137,17 @@ def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int
         An estimate of the first non-zero eigenvalue (e.g. the decimated copy's). Given, the
         start's own Rayleigh-Ritz pairs are not computed: the first step's span is the same
         either way, they only set the shift (saves ~25 ms a shape at 5k vertices, m = 130).
+    residual : bool
+        False (with ``tol`` None only): the residual is not computed and nan is returned
+        (one sparse product and a block norm: ~10 ms a shape at 5k vertices, k = 100).
 
     Returns
     -------
     evals : (k,) float64, ascending (first clipped at 0)
     evecs : (n, k) float64, M-orthonormal
     residual : float
-        The largest relative residual of the ``k`` pairs returned (the first, ~0, excluded).
+        The largest relative residual of the ``k`` pairs returned (the first, ~0, excluded);
+        nan where ``residual`` is False and ``tol`` None.
     """
     from ..errors import InvalidArgumentError
 
@@ -178,14 +183,17 @@ def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int
     lu = sla.splu((L - sigma * M).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                   options={"SymmetricMode": True})
 
-    done, residual = 0, np.inf
+    done = 0
     while True:
         w, V = ritz(lu.solve(mass[:, None] * V))
         done += 1
         if done >= steps:
-            residual = worst(w, V)
-            if tol is None or residual <= tol or done >= max_steps:
+            if tol is None and not residual:
+                res = float("nan")
+                break
+            res = worst(w, V)
+            if tol is None or res <= tol or done >= max_steps:
                 break
     evals = w[:k].copy()
     evals[0] = max(evals[0], 0.0)
-    return evals, V[:, :k], residual
+    return evals, V[:, :k], res
