@@ -139,7 +139,7 @@ def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int
         either way, they only set the shift (saves ~25 ms a shape at 5k vertices, m = 130).
     residual : bool
         False (with ``tol`` None only): the residual is not computed and nan is returned
-        (one sparse product and a block norm: ~10 ms a shape at 5k vertices, k = 100).
+        (one sparse product and a block norm: ~13 ms a shape at 5k vertices, k = 100, measured).
 
     Returns
     -------

@@ -1,0 +1,67 @@
+"""Could ``--turbo`` hand its doubtful pairs to a slower pipeline? Offline, from the kept full lists.
+
+For each pair of a test list, the turbo run's own ground-truth-free signals flag it or not: a rival
+map (``Correspondence.alternatives``) that sends at least ``D`` of the sampled vertices elsewhere
+and scores within ``r`` times the kept map's score, or (``|product``) the pair was verified in the
+product form. A flagged pair takes the slower pipeline's map (its record in the default's or
+``--coarse --fast``'s full-list files). Printed: the share flagged, the mean error x100 of the mixed
+list, and how many of turbo's maps with error > 5 were flagged. No pipeline is run.
+
+    python benchmarks/turbo_escalation.py --collection TOSCA_r
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).resolve().parent / "results"
+#: the default's full-list records (later files win per pair, as in correspondence.py --report)
+DEFAULT_FILES = ("auto_lw5.w0", "auto_lw5.w1", "auto_gate")
+COARSE_FAST_FILES = ("coarse_fast_2grid",)
+
+
+def load(collection: str, names) -> dict:
+    """``{(source, target): record}`` of ``ilc-zoomout-auto`` over the given result files."""
+    out = {}
+    for name in names:
+        for line in (RESULTS / f"{collection}.{name}.jsonl").read_text().splitlines():
+            r = json.loads(line)
+            m = r["methods"].get("ilc-zoomout-auto")
+            if m:
+                out[tuple(r["pair"])] = m
+    return out
+
+
+def rival_ratio(record: dict, share: float) -> float:
+    """Lowest score of a rival sending >= ``share`` of the vertices elsewhere, over the kept map's."""
+    ratios = [a["score"] / record["final_score"] for a in record["alternatives"] if a["disagreement"] >= share]
+    return min(ratios) if ratios else np.inf
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--collection", default="FAUST_r")
+    args = ap.parse_args(argv)
+    turbo = load(args.collection, ("turbo",))
+    slow = {"default": load(args.collection, DEFAULT_FILES), "c+fast": load(args.collection, COARSE_FAST_FILES)}
+    pairs = [p for p in turbo if all(p in s for s in slow.values())]
+    err = np.array([turbo[p]["error"] for p in pairs])
+    product = np.array([turbo[p]["energy_form"] == "product" for p in pairs])
+    bad = err > 5
+    print(f"{args.collection}: {len(pairs)} pairs; turbo {err.mean():.2f} ({bad.sum()} maps > 5), "
+          + ", ".join(f"{k} {np.mean([s[p]['error'] for p in pairs]):.2f}" for k, s in slow.items()))
+    print(f"{'rule':28s} {'flagged':>8s} {'-> default':>11s} {'-> c+fast':>10s} {'bad flagged':>12s}")
+    for share in (0.1, 0.2, 0.3):
+        ratio = np.array([rival_ratio(turbo[p], share) for p in pairs])
+        for r in (1.1, 1.25, 1.5, 2.0):
+            for name, flag in ((f"D {share} r {r}", ratio < r), (f"D {share} r {r} |product", (ratio < r) | product)):
+                mixed = {k: np.where(flag, [s[p]["error"] for p in pairs], err).mean() for k, s in slow.items()}
+                print(f"{name:28s} {flag.mean():8.2f} {mixed['default']:11.2f} {mixed['c+fast']:10.2f}"
+                      f" {int(np.sum(flag & bad)):>6d} / {int(bad.sum())}")
+
+
+if __name__ == "__main__":
+    main()
