@@ -453,11 +453,13 @@ COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark
 #: ``ilc match --turbo``: :data:`COARSE_FAST` on copies of ~700 vertices, without the reverse check
 #: and the repair round, the veto among the ``recheck`` maps only (``veto_depth``), one
 #: subspace-iteration step for the full meshes' bases (``fine_steps``) and grid samples for their
-#: ZoomOut (``refine_sampling``). The fastest setting: 5.2x / 5.0x pyFM's speed (median of ten
-#: FAUST_r / TOSCA_r pairs, ``benchmarks/correspondence_speed.py --variants c+fast,turbo``; c+fast
-#: 3.0x / 2.0x in the same runs). Full lists (``benchmarks/results/*.turbo.jsonl``): FAUST_r 2.58,
-#: TOSCA_r 4.07 (:data:`COARSE_FAST` 1.74 / 3.30, pyFM 6.62 / 5.21 on every third pair); without the
-#: reverse check more maps come out flipped or turned round (FAUST_r 5 maps above 5, TOSCA_r 41).
+#: ZoomOut (``refine_sampling``). The fastest setting: 5.0-5.2x / 5.0x pyFM's speed (median of ten
+#: FAUST_r / TOSCA_r pairs in two runs, ``benchmarks/correspondence_speed.py --variants c+fast,turbo``;
+#: c+fast 3.0x / 2.0-2.1x in the same runs). Full lists (``benchmarks/results/*.turbo.jsonl``): FAUST_r
+#: 2.58, TOSCA_r 4.07 (:data:`COARSE_FAST` 1.74 / 3.30, pyFM 6.62 / 5.21 on every third pair); without
+#: the reverse check more maps come out flipped or turned round (FAUST_r 5 maps above 5, TOSCA_r 41).
+#: Each cut put back alone (``*.turbo_rev / _c1000 / _repair.jsonl``): the reverse check 2.20 / 3.83,
+#: 1000-vertex copies 2.13 / 4.15, the repair round 2.73 / 4.12.
 TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_check": False, "repair_rounds": 0, "veto_depth": 3,
          "fine_steps": 1, "refine_sampling": "grid"}
 
