@@ -32,6 +32,32 @@ def test_landmarks_json(star_file):
     assert out["n_vertices"] == 642
 
 
+def test_threads_limit_the_blas_pools_for_the_command_and_are_restored(star_file, monkeypatch):
+    """--threads N (default 1) limits every BLAS / OpenMP pool while the command runs; 0 leaves them."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    import ilc.landmarks
+
+    seen = []
+    real = ilc.landmarks.ordered_landmarks
+
+    def spy(*args, **kwargs):
+        seen.append([p["num_threads"] for p in threadpool_info()])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ilc.landmarks, "ordered_landmarks", spy)
+    with threadpool_limits(limits=3):  # whatever the environment set (CI: one thread), pools of 3 here
+        before = [p["num_threads"] for p in threadpool_info()]
+        for args, env in (([], {}), (["--threads", "2"], {}), ([], {"ILC_THREADS": "0"})):
+            r = runner.invoke(app, [*args, "landmarks", str(star_file), "-n", "3", "--quiet"], env=env)
+            assert r.exit_code == 0, r.output
+            assert [p["num_threads"] for p in threadpool_info()] == before  # restored after the command
+    assert before and all(n == 3 for n in before)
+    assert seen == [[1] * len(before), [2] * len(before), before]
+    r = runner.invoke(app, ["--threads", "-1", "landmarks", str(star_file)])
+    assert r.exit_code == 2 and "--threads" in r.output
+
+
 def test_landmarks_output_file(star_file, tmp_path):
     out = tmp_path / "lm.txt"
     r = runner.invoke(app, ["landmarks", str(star_file), "-o", str(out), "--quiet"])

@@ -28,8 +28,31 @@ app = typer.Typer(
 
 
 @app.callback()
-def _root():
+def _root(
+    ctx: typer.Context,
+    threads: int = typer.Option(
+        1, "--threads", min=0, envvar="ILC_THREADS",
+        help="BLAS / OpenMP threads for the command (0: the libraries' own default). One was 1.7-2.3x "
+             "faster than the default on the 2-core machine measured (benchmarks/threads.py).",
+    ),
+):
     """ilc: intrinsic landmarks and dense correspondence between non-rigid 3D shapes."""
+    if threads > 0:
+        ctx.call_on_close(_limit_threads(threads))
+
+
+def _limit_threads(n: int):
+    """Limit every BLAS / OpenMP pool of the process to ``n`` threads; returns the undo.
+
+    Why one by default: numpy and scipy wheels each bring an OpenBLAS with a thread per core,
+    and ilc's many small dense products (functional maps, ZoomOut steps on samples) spend more
+    time waking and spinning those threads than computing; measured on the shipped pair and a
+    TOSCA_r pair, the default pipeline and --turbo took 1.7-2.3x as long with them
+    (``benchmarks/threads.py``, ``benchmarks/results/threads.txt``).
+    """
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=n).restore_original_limits
 
 
 def _fail(message: str, code: int = 2):
