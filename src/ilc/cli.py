@@ -44,11 +44,11 @@ def _root(
 def _limit_threads(n: int):
     """Limit every BLAS / OpenMP pool of the process to ``n`` threads; returns the undo.
 
-    Why one by default: numpy and scipy wheels each bring an OpenBLAS with a thread per core,
-    and ilc's many small dense products (functional maps, ZoomOut steps on samples) spend more
-    time waking and spinning those threads than computing; measured on the shipped pair and a
-    TOSCA_r pair, the default pipeline and --turbo took 1.7-2.3x as long with them
-    (``benchmarks/threads.py``, ``benchmarks/results/threads.txt``).
+    Why one by default: measured on the shipped pair and a TOSCA_r pair (2-core machine), the
+    default pipeline and --turbo took 1.7-2.3x as long with the libraries' own thread counts
+    (``benchmarks/threads.py``, ``benchmarks/results/threads.txt``). numpy's and scipy's wheels
+    each bring an OpenBLAS with a thread per core, and ilc's dense products are many and small
+    (functional maps, ZoomOut steps on samples); which waits cost the time was not measured.
     """
     from threadpoolctl import threadpool_limits
 
