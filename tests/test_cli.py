@@ -58,6 +58,18 @@ def test_threads_limit_the_blas_pools_for_the_command_and_are_restored(star_file
     assert r.exit_code == 2 and "--threads" in r.output
 
 
+def test_threads_that_cannot_be_limited_leave_a_note_not_a_traceback(star_file, monkeypatch):
+    import threadpoolctl
+
+    def broken(**kwargs):
+        raise OSError("no such library")
+
+    monkeypatch.setattr(threadpoolctl, "threadpool_limits", broken)
+    r = runner.invoke(app, ["landmarks", str(star_file), "-n", "3", "--json"])
+    assert r.exit_code == 0 and len(json.loads(r.stdout)["landmarks"]) == 3
+    assert "could not limit threads (OSError)" in r.stderr and "Traceback" not in r.output
+
+
 def test_landmarks_output_file(star_file, tmp_path):
     out = tmp_path / "lm.txt"
     r = runner.invoke(app, ["landmarks", str(star_file), "-o", str(out), "--quiet"])

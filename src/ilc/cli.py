@@ -38,7 +38,10 @@ def _root(
 ):
     """ilc: intrinsic landmarks and dense correspondence between non-rigid 3D shapes."""
     if threads > 0:
-        ctx.call_on_close(_limit_threads(threads))
+        try:
+            ctx.call_on_close(_limit_threads(threads))
+        except Exception as exc:  # noqa: BLE001 - a library threadpoolctl cannot drive: run unlimited, say so
+            typer.echo(f"ilc: note: could not limit threads ({type(exc).__name__}); running with the defaults", err=True)
 
 
 def _limit_threads(n: int):
