@@ -12,10 +12,10 @@ list, and how many of turbo's maps with error > 5 were flagged. No pipeline is r
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
+from reverse_gate import AUTO, load as load_records  # benchmarks/ is the script's own folder
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: the default's full-list records (later files win per pair, as in correspondence.py --report)
@@ -25,14 +25,7 @@ COARSE_FAST_FILES = ("coarse_fast_2grid",)
 
 def load(collection: str, names) -> dict:
     """``{(source, target): record}`` of ``ilc-zoomout-auto`` over the given result files."""
-    out = {}
-    for name in names:
-        for line in (RESULTS / f"{collection}.{name}.jsonl").read_text().splitlines():
-            r = json.loads(line)
-            m = r["methods"].get("ilc-zoomout-auto")
-            if m:
-                out[tuple(r["pair"])] = m
-    return out
+    return load_records([RESULTS / f"{collection}.{name}.jsonl" for name in names], AUTO)
 
 
 def rival_ratio(record: dict, share: float) -> float:

@@ -1540,14 +1540,15 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
         from .spectral.basis import interpolation_matrix, refined_eigenbasis
 
         L, M = shape.laplacian
-        start = interpolation_matrix(coarse.vertices, shape.vertices) @ coarse.eigenbasis(m)[1]
+        coarse_evals, coarse_evecs = coarse.eigenbasis(m)
+        start = interpolation_matrix(coarse.vertices, shape.vertices) @ coarse_evecs
         # fine_steps=1: that one step, kept whatever its residual (~0.25 on FAUST_r shapes, so not
         # computed), its shift the copy's first eigenvalue (no Rayleigh-Ritz of the start needed)
         one = cfg.fine_steps == 1
         try:
             _, evecs, residual = refined_eigenbasis(
                 L, M, start, k, steps=cfg.fine_steps, max_steps=4, tol=None if one else TWO_GRID_TOLERANCE,
-                shift=coarse.eigenbasis(m)[0][1] if one else None, residual=not one)
+                shift=coarse_evals[1] if one else None, residual=not one)
         except np.linalg.LinAlgError:  # a start block without full rank: solve from scratch
             return shape.eigenbasis(k)[1]
         return evecs if one or residual <= TWO_GRID_TOLERANCE else shape.eigenbasis(k)[1]
