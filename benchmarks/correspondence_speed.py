@@ -7,7 +7,9 @@ again without the reverse check (``ilc match --one-way``), with ``ilc.pipeline.F
 then refined on the full meshes (``ilc match --coarse``), and with both (``ilc match --coarse
 --fast``, :data:`ilc.pipeline.COARSE_FAST`: the fast settings on the copies, with the reverse check
 where the forward map's energy is at least ``reverse_below``; the last line counts the pairs it
-left out), and ``ilc match --turbo`` (:data:`ilc.pipeline.TURBO`, not in the default list).
+left out), and ``ilc match --turbo`` (:data:`ilc.pipeline.TURBO`, not in the default list;
+"turbo-own": the same with the copies' own eigenpairs, ``copy_spectrum="own"``, turbo before it
+took the full meshes').
 pyFM 1.3.1: read both meshes, ``preprocess`` (200 eigenpairs, WKS), 20x20
 functional map with the orientation term, ZoomOut 20 -> 100 at full resolution.
 
@@ -44,7 +46,7 @@ def main():
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--variants", default="ilc,one-way,fast,coarse,c+fast",
                     help="the ilc variants to run, comma-separated (pyFM always runs): ilc, one-way, fast, "
-                    "coarse, c+fast, turbo")
+                    "coarse, c+fast, turbo, turbo-own")
     ap.add_argument("--repeats", type=int, default=1, help="rounds per pair; each tool's best time counts")
     args = ap.parse_args()
 
@@ -62,7 +64,8 @@ def main():
     # the choice made on decimated copies (--coarse), and both (--coarse --fast)
     variants = [("ilc", {}), ("one-way", {"reverse_check": False}), ("fast", dict(FAST)),
                 ("coarse", {"coarse_vertices": COARSE_VERTICES}),
-                ("c+fast", dict(COARSE_FAST)), ("turbo", dict(TURBO))]
+                ("c+fast", dict(COARSE_FAST)), ("turbo", dict(TURBO)),
+                ("turbo-own", {**TURBO, "copy_spectrum": "own"})]
     wanted = args.variants.split(",")
     if unknown := set(wanted) - {name for name, _ in variants}:
         raise SystemExit(f"unknown variants: {', '.join(sorted(unknown))}")
@@ -71,7 +74,7 @@ def main():
     rounds = f", best of {args.repeats} rounds" if args.repeats > 1 else ""
     print(f"OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}; seconds from two files to the map{rounds}")
     print(f"{'pair':<26}" + "".join(f"{name + ' [s]':>14}" for name, _ in variants) + f"{'pyFM [s]':>10}"
-          + "".join(f"{name:>9}" for name, _ in variants) + "".join(f"{name + ' err':>13}" for name, _ in variants)
+          + "".join(f"{name:>11}" for name, _ in variants) + "".join(f"{name + ' err':>15}" for name, _ in variants)
           + f"{'pyFM err':>10}")
     ratios = {name: [] for name, _ in variants}
     errors = {name: [] for name, _ in variants + [("pyFM", None)]}
@@ -105,11 +108,11 @@ def main():
         for name, _ in variants:
             ratios[name].append(t_pyfm / seconds[name])
         print(f"{a + ' -> ' + b:<26}" + "".join(f"{seconds[name]:>14.2f}" for name, _ in variants)
-              + f"{t_pyfm:>10.2f}" + "".join(f"{ratios[name][-1]:>8.1f}x" for name, _ in variants)
-              + "".join(f"{errors[name][-1]:>13.2f}" for name, _ in variants) + f"{errors['pyFM'][-1]:>10.2f}",
+              + f"{t_pyfm:>10.2f}" + "".join(f"{ratios[name][-1]:>10.1f}x" for name, _ in variants)
+              + "".join(f"{errors[name][-1]:>15.2f}" for name, _ in variants) + f"{errors['pyFM'][-1]:>10.2f}",
               flush=True)
-    print(f"{'mean':<26}" + " " * (14 * len(variants) + 10) + "".join(f"{np.mean(ratios[n]):>8.1f}x" for n, _ in variants)
-          + "".join(f"{np.mean(errors[n]):>13.2f}" for n, _ in variants) + f"{np.mean(errors['pyFM']):>10.2f}")
+    print(f"{'mean':<26}" + " " * (14 * len(variants) + 10) + "".join(f"{np.mean(ratios[n]):>10.1f}x" for n, _ in variants)
+          + "".join(f"{np.mean(errors[n]):>15.2f}" for n, _ in variants) + f"{np.mean(errors['pyFM']):>10.2f}")
     print("ratio (pyFM time / ilc time): " + "; ".join(
         f"{name}: median {np.median(ratios[name]):.1f}x, min {np.min(ratios[name]):.1f}x" for name, _ in variants))
     if any(left_out.values()):

@@ -103,9 +103,10 @@ def test_coarse_option_chooses_on_decimated_copies_and_refines_on_the_full_meshe
 
 
 def test_turbo_chooses_on_small_copies_one_way_and_stays_accurate(example, auto, tmp_path_factory):
-    """``TURBO``: copies of ~700 vertices, no reverse check, no repair round, one subspace step for
-    the full meshes' bases, grid samples for the fine ZoomOut; the map is on the full meshes and
-    close to the default's on this pair (measured 1.26 against 1.31)."""
+    """``TURBO``: copies of ~700 vertices with the full meshes' eigenpairs, no reverse check, no
+    repair round, one subspace step for the full meshes' bases, grid samples for the fine ZoomOut;
+    the map is on the full meshes and close to the default's on this pair (measured 1.24 against
+    1.31; 1.26 with the copies' own eigenpairs)."""
     from ilc.pipeline import TURBO
 
     col, a, b = example
@@ -115,8 +116,11 @@ def test_turbo_chooses_on_small_copies_one_way_and_stays_accurate(example, auto,
     assert corr.reverse is None and not ({"reverse", "repair"} & set(corr.timings))
     assert {"decimate", "fine"} <= set(corr.timings) and corr.fmap.shape == (100, 100)
     assert corr.point_map.shape == (a.n_vertices,) and len(np.unique(corr.point_map)) > 3000
-    # the fine bases: one step from the copies' eigenvectors, kept under their own key
+    # the fine bases: one step from the copies' eigenvectors, kept under their own key, and the
+    # copies the choice was made on carry them (copy_spectrum="fine")
     assert (100, ns, 1) in a.__dict__["_memo"]["two_grid_eigenbasis"]
+    carried = list(a.__dict__["_memo"]["coarse_copy_fine_spectrum"].values())
+    assert len(carried) == 1 and carried[0].eigenbasis_given and carried[0].n_vertices == ns
     d = tmp_path_factory.mktemp("gtt")
     assert _map_error(col, corr.point_map, d) < _map_error(col, auto.point_map, d) + 0.5
     assert len(corr.landmark_pairs) >= 3
@@ -141,6 +145,39 @@ def test_coarse_copy_is_kept_and_skipped_where_it_cannot_help(example, sphere_sh
     monkeypatch.setattr(ilc.meshops, "decimate", broken)
     fresh = Shape(a.vertices, a.faces, name="fresh")
     assert coarse_copy(fresh, cfg) is fresh  # a failed decimation: the mesh as given
+
+
+def test_copy_spectrum_fine_gives_the_copy_the_full_meshes_eigenpairs(example):
+    """``copy_spectrum="fine"``: the decimated copy the choice is made on takes the full mesh's
+    eigenpairs (its fine ZoomOut's two-grid basis, carried to the copy's vertices) instead of its
+    own. Measured on this shape at ~700 vertices: the copy's own eigenvalues are off by 10 %
+    (median of the first 100), the carried ones by 0.8 %; the carried vectors span what the full
+    mesh's exact ones do (the first 30: smallest overlap 0.999, the copy's own 0.70)."""
+    from ilc.pipeline import TURBO, coarse_copy
+    from ilc.spectral.basis import interpolation_matrix
+
+    _, a, _ = example
+    cfg = PipelineConfig(**{**TURBO, "copy_spectrum": "fine"})
+    carried = coarse_copy(a, cfg)
+    own = coarse_copy(a, replace(cfg, copy_spectrum="own"))
+    assert carried is coarse_copy(a, cfg) and carried is not own
+    assert carried.eigenbasis_given and not own.eigenbasis_given
+    assert carried.vertices is own.vertices and 500 < carried.n_vertices < 1000
+    ev_c, V_c = carried.eigenbasis(100)
+    ev_o, V_o = own.eigenbasis(100)
+    ev, V = a.eigenbasis(100)
+    mass = carried.laplacian[1].diagonal()
+    np.testing.assert_allclose(V_c.T @ (mass[:, None] * V_c), np.eye(100), atol=1e-8)
+    err_c = np.median(np.abs(ev_c[1:] - ev[1:]) / ev[1:])
+    err_o = np.median(np.abs(ev_o[1:] - ev[1:]) / ev[1:])
+    assert err_c < 0.02 and err_c < err_o / 4
+    X = interpolation_matrix(a.vertices, carried.vertices) @ V[:, :30]
+    X = np.linalg.solve(np.linalg.cholesky(X.T @ (mass[:, None] * X)), X.T).T
+
+    def overlap(B):
+        return np.linalg.svd(X.T @ (mass[:, None] * B[:, :30]), compute_uv=False).min()
+
+    assert overlap(V_c) > 0.99 > 0.9 > overlap(V_o)
 
 
 def test_returned_landmark_pairs_are_right(example, auto):
@@ -242,6 +279,8 @@ def test_bad_arguments(example):
         correspond(a, b, config=PipelineConfig(fine_steps=0, **COARSE))
     with pytest.raises(InvalidArgumentError):
         correspond(a, b, config=PipelineConfig(refine_sampling="random"))
+    with pytest.raises(InvalidArgumentError):
+        correspond(a, b, config=PipelineConfig(copy_spectrum="borrowed", **COARSE))
 
 
 @pytest.mark.parametrize("pair", [("tr_reg_002", "tr_reg_003"), ("tr_reg_042", "tr_reg_048")])

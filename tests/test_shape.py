@@ -36,6 +36,29 @@ def test_eigenbasis_is_mass_orthonormal(sphere_shape):
     np.testing.assert_allclose(evals[4:9], 6.0, rtol=0.05)
 
 
+def test_with_eigenbasis_shares_the_mesh_and_keeps_to_the_given_pairs():
+    s = Shape(*icosphere(2), name="own")
+    s.memo("landmarks", 0, lambda: "kept on s")
+    evals, evecs = s.eigenbasis(12)
+    given = s.with_eigenbasis(evals[:6] * 2, evecs[:, :6], name="given")
+    assert given.name == "given" and given.eigenbasis_given and not s.eigenbasis_given
+    assert given.vertices is s.vertices and given.laplacian is s.laplacian  # the geometry is shared
+    np.testing.assert_array_equal(given.eigenbasis(4)[0], 2 * evals[:4])
+    np.testing.assert_array_equal(given.eigenbasis(6)[1], evecs[:, :6])
+    with pytest.raises(InvalidArgumentError, match="6 eigenpairs were given"):
+        given.eigenbasis(7)  # never solved again behind the caller's back
+    assert given.memo("landmarks", 0, lambda: "computed again") == "computed again"
+    np.testing.assert_array_equal(s.eigenbasis(12)[0], evals)  # the shape itself unchanged
+    with pytest.raises(InvalidArgumentError):
+        s.with_eigenbasis(evals[:6], evecs[:, :5])
+    with pytest.raises(InvalidArgumentError):
+        s.with_eigenbasis(evals[:6][::-1], evecs[:, :6])
+    bad = evecs[:, :6].copy()
+    bad[0, 0] = np.nan
+    with pytest.raises(InvalidArgumentError):
+        s.with_eigenbasis(evals[:6], bad)
+
+
 def test_nan_coordinates():
     v, f = icosphere(1)
     v[5, 1] = np.nan

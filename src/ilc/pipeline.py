@@ -72,6 +72,8 @@ REVERSIBLE = ("zoomout", "fast_zoomout")
 POLISHES = ("zoomout", "bijective")
 #: Samples of the sampled ZoomOut iterations (``PipelineConfig.refine_sampling``).
 REFINE_SAMPLINGS = ("fps", "grid")
+#: ``PipelineConfig.copy_spectrum``
+COPY_SPECTRA = ("own", "fine")
 ENERGY_KEYS = ("energy", "distortion", "flipped", "uncovered", "descriptor", "curvature")
 
 
@@ -333,6 +335,24 @@ class PipelineConfig:
     samples of a 5k pair). On every 5th pair of both lists with the other :data:`TURBO` settings
     the mean error was the same (FAUST_r 1.837 -> 1.835, TOSCA_r 4.163 -> 4.168), no map changed
     by > 0.5.
+    ``copy_spectrum``: the eigenpairs of the decimated copies the choice is made on. "own"
+    (default): each copy's own Laplacian's. "fine" (:data:`TURBO`): the full mesh's, the basis its
+    last ZoomOut uses anyway (``fine_basis``), solved before the choice instead of after it and
+    carried to the copy's vertices (:func:`_with_fine_spectrum`): at ~700 vertices the copy's own
+    eigenvalues are ~10 % off the full mesh's (median of the first 100 on the shipped shape), the
+    carried ones 0.8 %, so the WKS, the heat kernel maps and the cheap maps see the shape the
+    final ZoomOut will. Full lists with the other :data:`TURBO` settings
+    (``benchmarks/results/*.turbo_fine.jsonl`` against ``*.turbo.jsonl``): the maps without
+    landmarks of step 3 9.3 -> 8.5 / 12.7 -> 9.6 on average, the final maps FAUST_r 2.58 -> 2.41
+    (12 maps better by > 0.5, 6 worse: turned-round bodies traded, 5 -> 4 maps above 5), TOSCA_r
+    4.07 -> 3.62 (52 better, 31 worse; 41 -> 37 above 5); with the reverse check too
+    (``*.turbo_fine_rev.jsonl``) 2.22 / 3.17 (``*.turbo_rev.jsonl``: 2.20 / 3.83). With
+    :data:`COARSE_FAST` (1000-vertex copies, reverse check and repair round) it did not help
+    (``*.coarse_fast_fine.jsonl`` against ``*.coarse_fast_2grid.jsonl``: FAUST_r 1.73 -> 1.90, one
+    body turned round, tr_reg_006 -> tr_reg_032; TOSCA_r 3.30 -> 3.31), so only :data:`TURBO` takes
+    it. About free in time: the bases are solved once either way, the carrying costs ~0.03 s a pair
+    (``benchmarks/correspondence_speed.py --variants turbo-own,turbo``: median 5.0x / 5.2x pyFM's
+    speed against 5.2x / 5.3x with the copies' own eigenpairs, in the same run).
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -418,6 +438,7 @@ class PipelineConfig:
     fine_step: int = 10
     fine_basis: str = "two_grid"
     fine_steps: int = 2
+    copy_spectrum: str = "own"
 
 
 #: ``coarse_vertices`` of ``ilc match --coarse`` (the benchmarked size of the decimated copies)
@@ -450,18 +471,22 @@ FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None
 #: bodies it turned back the right way round 0.97 and above), and those pairs take ~0.7 of the time.
 COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark_weight": 10.0, "reverse_below": 0.75}
 
-#: ``ilc match --turbo``: :data:`COARSE_FAST` on copies of ~700 vertices, without the reverse check
-#: and the repair round, the veto among the ``recheck`` maps only (``veto_depth``), one
-#: subspace-iteration step for the full meshes' bases (``fine_steps``) and grid samples for their
-#: ZoomOut (``refine_sampling``). The fastest setting: 5.0-5.2x / 5.0x pyFM's speed (median of ten
-#: FAUST_r / TOSCA_r pairs in two runs, ``benchmarks/correspondence_speed.py --variants c+fast,turbo``;
-#: c+fast 3.0x / 2.0-2.1x in the same runs). Full lists (``benchmarks/results/*.turbo.jsonl``): FAUST_r
-#: 2.58, TOSCA_r 4.07 (:data:`COARSE_FAST` 1.74 / 3.30, pyFM 6.62 / 5.21 on every third pair); without
-#: the reverse check more maps come out flipped or turned round (FAUST_r 5 maps above 5, TOSCA_r 41).
-#: Each cut put back alone (``*.turbo_rev / _c1000 / _repair.jsonl``): the reverse check 2.20 / 3.83,
-#: 1000-vertex copies 2.13 / 4.15, the repair round 2.73 / 4.12.
+#: ``ilc match --turbo``: :data:`COARSE_FAST` on copies of ~700 vertices that carry the full meshes'
+#: eigenpairs (``copy_spectrum``), without the reverse check and the repair round, the veto among the
+#: ``recheck`` maps only (``veto_depth``), one subspace-iteration step for the full meshes' bases
+#: (``fine_steps``) and grid samples for their ZoomOut (``refine_sampling``). The fastest setting:
+#: 5.0x / 5.2x pyFM's speed (median of ten FAUST_r / TOSCA_r pairs,
+#: ``benchmarks/correspondence_speed.py --variants turbo-own,turbo``; with the copies' own eigenpairs
+#: 5.2x / 5.3x in the same run, 5.0-5.2x / 5.0x in two earlier ones). Full lists
+#: (``benchmarks/results/*.turbo_fine.jsonl``): FAUST_r 2.41, TOSCA_r 3.62 (the copies' own eigenpairs,
+#: ``*.turbo.jsonl``: 2.58 / 4.07; :data:`COARSE_FAST` 1.73 / 3.30; pyFM 6.62 / 5.21 on every third
+#: pair); without the reverse check more maps come out turned round (FAUST_r 4 maps above 5, TOSCA_r
+#: 37; with it, ``*.turbo_fine_rev.jsonl``, 2.22 / 3.17, for 1.2-1.4x the time
+#: a FAUST_r pair in a scratch timing of ten pairs with the copies' own eigenpairs). With the copies' own
+#: eigenpairs each cut put back alone (``*.turbo_rev / _c1000 / _repair.jsonl``): the reverse check
+#: 2.20 / 3.83, 1000-vertex copies 2.13 / 4.15, the repair round 2.73 / 4.12.
 TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_check": False, "repair_rounds": 0, "veto_depth": 3,
-         "fine_steps": 1, "refine_sampling": "grid"}
+         "fine_steps": 1, "refine_sampling": "grid", "copy_spectrum": "fine"}
 
 
 @dataclass
@@ -1484,7 +1509,39 @@ def coarse_copy(shape: Shape, config: PipelineConfig | None = None) -> Shape:
         except Exception:  # noqa: BLE001 - any decimator failure: work on the mesh as given
             return shape
 
-    return shape.memo("coarse_copy", n, decimated)
+    copy = shape.memo("coarse_copy", n, decimated)
+    if cfg.copy_spectrum != "fine" or copy is shape:
+        return copy
+    k = min(cfg.k_polish or cfg.k_final, shape.n_vertices - 1, copy.n_vertices - 1)
+    return shape.memo("coarse_copy_fine_spectrum", (n, k, cfg.fine_basis, cfg.fine_steps),
+                      lambda: _with_fine_spectrum(shape, copy, k, cfg))
+
+
+def _with_fine_spectrum(shape: Shape, copy: Shape, k: int, cfg: PipelineConfig) -> Shape:
+    """``copy`` with the first ``k`` eigenpairs of ``shape`` (the full mesh) in place of its own
+    (``PipelineConfig.copy_spectrum="fine"``).
+
+    The full mesh's eigenvectors (:func:`_fine_eigenbasis`, the basis its last ZoomOut uses
+    anyway) are interpolated to the copy's vertices (inverse squared distances to the 4 nearest
+    full vertices) and made orthonormal in the copy's mass by a Cholesky factor (each vector
+    mixed with the ones before it only); the eigenvalues are the full mesh's Rayleigh quotients.
+    """
+    import scipy.linalg as sla
+
+    from .spectral.basis import interpolation_matrix
+
+    evecs = _fine_eigenbasis(shape, copy, k, cfg)
+    L, _ = shape.laplacian
+    evals = np.einsum("ij,ij->j", evecs, L @ evecs)  # the vectors are M-orthonormal
+    order = np.argsort(evals, kind="stable")
+    evals, evecs = evals[order], evecs[:, order]
+    evals[0] = max(evals[0], 0.0)
+    carried = interpolation_matrix(shape.vertices, copy.vertices) @ evecs
+    mass = np.asarray(copy.laplacian[1].diagonal()).ravel()
+    gram = carried.T @ (mass[:, None] * carried)
+    factor = np.linalg.cholesky(0.5 * (gram + gram.T))
+    carried = sla.solve_triangular(factor, carried.T, lower=True).T
+    return copy.with_eigenbasis(evals, carried, name=f"{copy.name}, {shape.name}'s spectrum")
 
 
 def lift_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map) -> np.ndarray:
@@ -1532,6 +1589,10 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
     """
     if cfg.fine_basis == "arpack" or coarse is shape:
         return shape.eigenbasis(k)[1]
+    if coarse.eigenbasis_given:  # the copy with shape's own spectrum: start from the copy's
+        coarse = coarse_copy(shape, replace(cfg, copy_spectrum="own"))
+        if coarse is shape:
+            return shape.eigenbasis(k)[1]
     m = _fine_basis_size(coarse, k)
     if m < k:
         return shape.eigenbasis(k)[1]
@@ -1629,12 +1690,15 @@ def correspond(
         raise InvalidArgumentError(f"fine_steps must be a whole number >= 1, got {cfg.fine_steps!r}")
     if cfg.refine_sampling not in REFINE_SAMPLINGS:
         raise InvalidArgumentError(f"refine_sampling must be one of {', '.join(REFINE_SAMPLINGS)}, got {cfg.refine_sampling!r}")
+    if cfg.copy_spectrum not in COPY_SPECTRA:
+        raise InvalidArgumentError(f"copy_spectrum must be one of {', '.join(COPY_SPECTRA)}, got {cfg.copy_spectrum!r}")
     if method not in METHODS:
         raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     timer = _Timer()
     if method in REVERSIBLE and cfg.coarse_vertices is not None:
+        own = replace(cfg, copy_spectrum="own")
         with timer("decimate"):
-            cs, ct = coarse_copy(source, cfg), coarse_copy(target, cfg)
+            cs, ct = coarse_copy(source, own), coarse_copy(target, own)
         if cs is not source or ct is not target:
             if cfg.fine_basis == "two_grid":  # one solve on each copy for its own use and the fine basis
                 k = _fine_k(source, target, cfg)
@@ -1642,6 +1706,9 @@ def correspond(
                     for full, copy in ((source, cs), (target, ct)):
                         if copy is not full:
                             copy.eigenbasis(_fine_basis_size(copy, k))
+            if cfg.copy_spectrum == "fine":
+                with timer("spectra"):  # the full meshes' bases, solved now instead of in "fine"
+                    cs, ct = coarse_copy(source, cfg), coarse_copy(target, cfg)
             given = landmarks
             if not isinstance(landmarks, str):  # the user's pairs, moved to the nearest coarse vertices
                 pairs = _given_pairs(source, target, landmarks)

@@ -370,6 +370,8 @@ class Shape:
         if k < 1 or k >= self.n_vertices:
             raise InvalidArgumentError(f"eigenbasis size must be in 1..{self.n_vertices - 1}, got {k}")
         cache = self.__dict__.setdefault("_eigenbasis", None)
+        if self.eigenbasis_given and k > cache[0].shape[0]:
+            raise InvalidArgumentError(f"{self.name}: {cache[0].shape[0]} eigenpairs were given, {k} asked for")
         if cache is None or cache[0].shape[0] < k:
             from .spectral.basis import laplacian_eigenbasis
 
@@ -378,6 +380,40 @@ class Shape:
             self.__dict__["_eigenbasis"] = cache
         evals, evecs = cache
         return evals[:k], evecs[:, :k]
+
+    @property
+    def eigenbasis_given(self) -> bool:
+        """Whether :meth:`eigenbasis` returns pairs given with :meth:`with_eigenbasis`."""
+        return bool(self.__dict__.get("_eigenbasis_given", False))
+
+    def with_eigenbasis(self, evals, evecs, *, name: str | None = None) -> "Shape":
+        """This mesh with a given eigenbasis in place of its own.
+
+        For pairs computed elsewhere, e.g. a finer mesh's eigenfunctions carried to a decimated
+        copy of it. The new shape shares the geometry (and what is already cached of it) but
+        none of the results kept with :meth:`memo`; its :meth:`eigenbasis` slices the given
+        pairs and refuses sizes beyond them.
+
+        Parameters
+        ----------
+        evals : (k,) float, ascending
+        evecs : (n, k) float, M-orthonormal on this mesh
+        name : str, optional
+        """
+        evals = np.asarray(evals, dtype=np.float64)
+        evecs = np.asarray(evecs, dtype=np.float64)
+        k = len(evals)
+        if evals.ndim != 1 or evecs.shape != (self.n_vertices, k) or k < 1:
+            raise InvalidArgumentError(
+                f"need evals (k,) and evecs ({self.n_vertices}, k), got {evals.shape} and {evecs.shape}")
+        if not (np.all(np.isfinite(evals)) and np.all(np.isfinite(evecs))) or np.any(np.diff(evals) < 0):
+            raise InvalidArgumentError("evals must be finite and ascending, evecs finite")
+        other = object.__new__(type(self))
+        other.__dict__.update({key: v for key, v in self.__dict__.items() if key not in ("_eigenbasis", "_memo")})
+        other.name = name or self.name
+        other.__dict__["_eigenbasis"] = (evals, evecs)
+        other.__dict__["_eigenbasis_given"] = True
+        return other
 
     def memo(self, name: str, key, compute, max_entries: int | None = None):
         """``compute()``, kept on the shape under ``(name, key)`` and returned from there next time.
