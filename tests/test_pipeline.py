@@ -124,6 +124,10 @@ def test_turbo_chooses_on_small_copies_one_way_and_stays_accurate(example, auto,
     d = tmp_path_factory.mktemp("gtt")
     assert _map_error(col, corr.point_map, d) < _map_error(col, auto.point_map, d) + 0.5
     assert len(corr.landmark_pairs) >= 3
+    # the user's pairs go to the nearest vertices of the carrying copies
+    given = correspond(a, b, landmarks=corr.landmark_pairs, config=PipelineConfig(**TURBO))
+    assert given.hypothesis == "given" and given.resolution == corr.resolution
+    assert _map_error(col, given.point_map, d) < 3.0
 
 
 def test_coarse_copy_is_kept_and_skipped_where_it_cannot_help(example, sphere_shape, monkeypatch):
@@ -178,6 +182,14 @@ def test_copy_spectrum_fine_gives_the_copy_the_full_meshes_eigenpairs(example):
         return np.linalg.svd(X.T @ (mass[:, None] * B[:, :30]), compute_uv=False).min()
 
     assert overlap(V_c) > 0.99 > 0.9 > overlap(V_o)
+    # a fine basis of another size from the carrying copy starts from the copy's own eigenpairs
+    # (the carried ones are too few to start from)
+    from ilc.pipeline import _fine_eigenbasis
+
+    V60 = _fine_eigenbasis(a, carried, 60, cfg)
+    M = a.laplacian[1].diagonal()
+    assert V60.shape == (a.n_vertices, 60)
+    assert np.sort(np.linalg.svd(V[:, :40].T @ (M[:, None] * V60), compute_uv=False))[3] > 0.99
 
 
 def test_returned_landmark_pairs_are_right(example, auto):
