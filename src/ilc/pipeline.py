@@ -45,7 +45,9 @@ The steps, each timed in ``Correspondence.timings``:
    already scores below ``PipelineConfig.reverse_below`` (:func:`reverse_skipped`).
 8. Optionally (``PipelineConfig.coarse_vertices``, ``ilc match --coarse``), for the ZoomOut
    methods steps 1-7 run on decimated copies of the two shapes and the chosen map is then
-   carried to the full meshes and refined there by ZoomOut (:func:`_fine_map`): faster.
+   carried to the full meshes and refined there by ZoomOut (:func:`_fine_map`): faster. With
+   ``PipelineConfig.copy_spectrum="fine"`` (``ilc match --turbo``) the copies carry the full
+   meshes' eigenpairs instead of their own.
 
 Internally the target is pyFM's "shape 1" and the source "shape 2", so the
 pull-back point map ``p2p_21`` of :mod:`ilc.spectral` is the source -> target map.
@@ -1584,8 +1586,9 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
     squared distances to the 4 nearest coarse vertices), then two steps of subspace iteration
     with Rayleigh-Ritz, up to four while the largest relative residual exceeds
     ``TWO_GRID_TOLERANCE``; beyond that, or where ``coarse`` is ``shape``, ARPACK. Kept on the
-    shape apart from :meth:`Shape.eigenbasis`, which stays the exact basis. Measured: see
-    ``PipelineConfig.fine_basis``.
+    shape apart from :meth:`Shape.eigenbasis`, which stays the exact basis. A ``coarse`` that
+    carries ``shape``'s own eigenpairs (``copy_spectrum="fine"``) is replaced by the plain copy
+    to start from. Measured: see ``PipelineConfig.fine_basis``.
     """
     if cfg.fine_basis == "arpack" or coarse is shape:
         return shape.eigenbasis(k)[1]
