@@ -127,15 +127,12 @@ def _note_large(source, target):
 
 def _note_not_decimated(shapes, config, quiet: bool):
     """With ``--coarse``: say which mesh large enough to be decimated could not be (it was used whole)."""
-    from dataclasses import replace
-
-    from .pipeline import coarse_copy, wants_coarse_copy
+    from .pipeline import decimated_copy, wants_coarse_copy
 
     if quiet:
         return
-    own = replace(config, copy_spectrum="own")  # the decimation alone, not the spectrum it may carry
     for shape in shapes:
-        if wants_coarse_copy(shape, own) and coarse_copy(shape, own) is shape:
+        if wants_coarse_copy(shape, config) and decimated_copy(shape, config) is shape:
             typer.echo(f"ilc: note: {shape.name}: the decimation failed; --coarse used the full mesh "
                        f"({shape.n_vertices} vertices)", err=True)
 

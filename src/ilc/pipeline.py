@@ -1487,8 +1487,8 @@ def wants_coarse_copy(shape: Shape, config: PipelineConfig) -> bool:
     return n is not None and shape.n_vertices > config.coarse_factor * n
 
 
-def coarse_copy(shape: Shape, config: PipelineConfig | None = None) -> Shape:
-    """The decimated copy of ``shape`` the pipeline chooses its map on (``coarse_vertices``).
+def decimated_copy(shape: Shape, config: PipelineConfig | None = None) -> Shape:
+    """The decimated copy of ``shape`` (``coarse_vertices``) with its own eigenpairs.
 
     Kept on the shape, so a shape matched to several others is decimated (and its
     eigenbasis and landmarks on the copy computed) once. Returns ``shape`` itself where it
@@ -1511,11 +1511,18 @@ def coarse_copy(shape: Shape, config: PipelineConfig | None = None) -> Shape:
         except Exception:  # noqa: BLE001 - any decimator failure: work on the mesh as given
             return shape
 
-    copy = shape.memo("coarse_copy", n, decimated)
+    return shape.memo("coarse_copy", n, decimated)
+
+
+def coarse_copy(shape: Shape, config: PipelineConfig | None = None) -> Shape:
+    """The decimated copy of ``shape`` the pipeline chooses its map on: :func:`decimated_copy`,
+    with the full mesh's eigenpairs where ``copy_spectrum="fine"`` (kept on the shape too)."""
+    cfg = config or PipelineConfig()
+    copy = decimated_copy(shape, cfg)
     if cfg.copy_spectrum != "fine" or copy is shape:
         return copy
     k = min(cfg.k_polish or cfg.k_final, shape.n_vertices - 1, copy.n_vertices - 1)
-    return shape.memo("coarse_copy_fine_spectrum", (n, k, cfg.fine_basis, cfg.fine_steps),
+    return shape.memo("coarse_copy_fine_spectrum", (cfg.coarse_vertices, k, cfg.fine_basis, cfg.fine_steps),
                       lambda: _with_fine_spectrum(shape, copy, k, cfg))
 
 
@@ -1593,7 +1600,7 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
     if cfg.fine_basis == "arpack" or coarse is shape:
         return shape.eigenbasis(k)[1]
     if coarse.eigenbasis_given:  # the copy with shape's own spectrum: start from the copy's
-        coarse = coarse_copy(shape, replace(cfg, copy_spectrum="own"))
+        coarse = decimated_copy(shape, cfg)
         if coarse is shape:
             return shape.eigenbasis(k)[1]
     m = _fine_basis_size(coarse, k)
@@ -1699,9 +1706,8 @@ def correspond(
         raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     timer = _Timer()
     if method in REVERSIBLE and cfg.coarse_vertices is not None:
-        own = replace(cfg, copy_spectrum="own")
         with timer("decimate"):
-            cs, ct = coarse_copy(source, own), coarse_copy(target, own)
+            cs, ct = decimated_copy(source, cfg), decimated_copy(target, cfg)
         if cs is not source or ct is not target:
             if cfg.fine_basis == "two_grid":  # one solve on each copy for its own use and the fine basis
                 k = _fine_k(source, target, cfg)
