@@ -9,7 +9,7 @@ then refined on the full meshes (``ilc match --coarse``), and with both (``ilc m
 where the forward map's energy is at least ``reverse_below``; the last line counts the pairs it
 left out), and ``ilc match --turbo`` (:data:`ilc.pipeline.TURBO`, not in the default list;
 "turbo-own": the same with the copies' own eigenpairs, ``copy_spectrum="own"``, turbo before it
-took the full meshes').
+took the full meshes'; "turbo-one-way": without its reverse check, turbo before it had one).
 pyFM 1.3.1: read both meshes, ``preprocess`` (200 eigenpairs, WKS), 20x20
 functional map with the orientation term, ZoomOut 20 -> 100 at full resolution.
 
@@ -46,7 +46,7 @@ def main():
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--variants", default="ilc,one-way,fast,coarse,c+fast",
                     help="the ilc variants to run, comma-separated (pyFM always runs): ilc, one-way, fast, "
-                    "coarse, c+fast, turbo, turbo-own")
+                    "coarse, c+fast, turbo, turbo-own, turbo-one-way")
     ap.add_argument("--repeats", type=int, default=1, help="rounds per pair; each tool's best time counts")
     args = ap.parse_args()
 
@@ -65,7 +65,8 @@ def main():
     variants = [("ilc", {}), ("one-way", {"reverse_check": False}), ("fast", dict(FAST)),
                 ("coarse", {"coarse_vertices": COARSE_VERTICES}),
                 ("c+fast", dict(COARSE_FAST)), ("turbo", dict(TURBO)),
-                ("turbo-own", {**TURBO, "copy_spectrum": "own"})]
+                ("turbo-own", {**TURBO, "copy_spectrum": "own"}),
+                ("turbo-one-way", {**TURBO, "reverse_check": False})]
     wanted = args.variants.split(",")
     if unknown := set(wanted) - {name for name, _ in variants}:
         raise SystemExit(f"unknown variants: {', '.join(sorted(unknown))}")
@@ -77,6 +78,7 @@ def main():
           + "".join(f"{name:>11}" for name, _ in variants) + "".join(f"{name + ' err':>15}" for name, _ in variants)
           + f"{'pyFM err':>10}")
     ratios = {name: [] for name, _ in variants}
+    totals = {name: 0.0 for name, _ in variants + [("pyFM", None)]}  # summed best times
     errors = {name: [] for name, _ in variants + [("pyFM", None)]}
     for a, b in pairs:
         pa, pb = col.mesh_path(a), col.mesh_path(b)
@@ -107,6 +109,8 @@ def main():
         errors["pyFM"].append(100 * map_error(p2p, col.correspondence(a), gt))
         for name, _ in variants:
             ratios[name].append(t_pyfm / seconds[name])
+            totals[name] += seconds[name]
+        totals["pyFM"] += t_pyfm
         print(f"{a + ' -> ' + b:<26}" + "".join(f"{seconds[name]:>14.2f}" for name, _ in variants)
               + f"{t_pyfm:>10.2f}" + "".join(f"{ratios[name][-1]:>10.1f}x" for name, _ in variants)
               + "".join(f"{errors[name][-1]:>15.2f}" for name, _ in variants) + f"{errors['pyFM'][-1]:>10.2f}",
@@ -115,6 +119,9 @@ def main():
           + "".join(f"{np.mean(errors[n]):>15.2f}" for n, _ in variants) + f"{np.mean(errors['pyFM']):>10.2f}")
     print("ratio (pyFM time / ilc time): " + "; ".join(
         f"{name}: median {np.median(ratios[name]):.1f}x, min {np.min(ratios[name]):.1f}x" for name, _ in variants))
+    print("total time ratio (pyFM's summed seconds / ilc's): " + "; ".join(
+        f"{name}: {totals['pyFM'] / totals[name]:.1f}x ({totals[name]:.1f} s against {totals['pyFM']:.1f} s)"
+        for name, _ in variants))
     if any(left_out.values()):
         print("reverse check left out (reverse_below): " + "; ".join(
             f"{name}: {left_out[name]} of {len(pairs)} pairs" for name, _ in variants if left_out[name]))

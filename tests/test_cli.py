@@ -265,7 +265,9 @@ def test_match_config_combines_the_speed_options():
     from ilc.pipeline import TURBO
 
     turbo = match_config(turbo=True, fast=True, coarse=True)
-    assert all(getattr(turbo, k) == v for k, v in TURBO.items()) and not turbo.reverse_check
+    assert all(getattr(turbo, k) == v for k, v in TURBO.items()) and turbo.reverse_check
+    assert turbo.reverse_below_product is not None  # the check only where the forward map scores high
+    assert not match_config(turbo=True, one_way=True).reverse_check
     product = match_config("product", fast=True)
     assert product.energy_form == "product" and product.product_gate is None and not product.reverse_check
 
@@ -281,12 +283,14 @@ def test_match_coarse_chooses_on_decimated_copies(monkeypatch):
     assert {"decimate", "fine"} <= set(res["timings"]) and len(res["landmark_pairs"]) >= 3
 
 
-def test_match_turbo_chooses_on_small_copies_one_way():
+def test_match_turbo_chooses_on_small_copies():
     src, tgt = _example_paths()
     r = runner.invoke(app, ["match", str(src), str(tgt), "--turbo", "--json"])
     assert r.exit_code == 0, r.output
     res = json.loads(r.stdout)
-    assert all(500 < n < 1000 for n in res["resolution"]) and res["reverse"] is None
+    assert all(500 < n < 1000 for n in res["resolution"])
+    # this pair's forward map scores below turbo's reverse_below: no reverse run
+    assert res["reverse"]["skipped"] and "reverse" not in res["timings"]
     assert "fine" in res["timings"] and len(res["landmark_pairs"]) >= 3
 
 

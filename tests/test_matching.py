@@ -51,6 +51,35 @@ def test_mirrored_copy_is_not_matched_to_itself(example):
     assert cues["orientation"][0] > cues["orientation_mirror"][0] + 0.05  # orientation can
 
 
+def test_score_assignments_tables_equal_the_per_assignment_cues():
+    """The cues of :func:`score_assignments`, computed from tables over candidate pairs, are the
+    per-assignment formulas: orientation (:func:`_orientation_cost`, and the mirror), mean
+    geodesic misfit, HKS and score distances; on random candidate sets of unequal sizes."""
+    from ilc.matching import LandmarkCandidates, _assignments, score_assignments
+
+    rng = np.random.default_rng(3)
+
+    def cands(n):
+        g = rng.random((n, n))
+        return LandmarkCandidates(np.arange(n), rng.random(n), g + g.T, rng.uniform(-np.pi, np.pi, (n, n)),
+                                  rng.random((n, 4)))
+
+    ca, cb = cands(6), cands(5)
+    for p in (3, 4):
+        slots = _assignments(6, 5, p)
+        ia, ib = slots[..., 0], slots[..., 1]
+        ta, tb = ca.angles[ia[:, :, None], ia[:, None, :]], cb.angles[ib[:, :, None], ib[:, None, :]]
+        ga, gb = ca.geodesic[ia[:, :, None], ia[:, None, :]], cb.geodesic[ib[:, :, None], ib[:, None, :]]
+        _, cues = score_assignments(ca, cb, slots)
+        np.testing.assert_allclose(cues["orientation"], _orientation_cost(ta, tb), atol=1e-12)
+        np.testing.assert_allclose(cues["orientation_mirror"], _orientation_cost(ta, tb, sign=-1.0), atol=1e-12)
+        # the diagonal of a random "distance" matrix is not 0 here: the i == j terms count too
+        np.testing.assert_allclose(cues["geodesic"], np.abs(ga - gb).sum(axis=(1, 2)) / (p * (p - 1)), atol=1e-12)
+        hks = np.linalg.norm(ca.hks[ia] - cb.hks[ib], axis=2).mean(axis=1) / 2.0
+        np.testing.assert_allclose(cues["descriptor"], hks, atol=1e-12)
+        np.testing.assert_allclose(cues["score"], np.abs(ca.scores[ia] - cb.scores[ib]).mean(axis=1), atol=1e-12)
+
+
 def test_match_landmarks_on_example_pair(example):
     col, a, b = example
     m = match_landmarks(a, b)

@@ -91,7 +91,7 @@ def test_coarse_option_chooses_on_decimated_copies_and_refines_on_the_full_meshe
     assert _map_error(col, corr.point_map, d) < _map_error(col, auto.point_map, d) + 0.2
     # the fine ZoomOut's bases are the two-grid ones, kept apart from the exact (cached) basis,
     # and span what ARPACK's do
-    two_grid = a.__dict__["_memo"]["two_grid_eigenbasis"][(150, ns, 2)]
+    two_grid = a.__dict__["_memo"]["two_grid_eigenbasis"][(150, ns, 2, False)]
     _, exact = a.eigenbasis(150)
     mass = a.laplacian[1].diagonal()
     assert two_grid.shape == exact.shape and not np.allclose(np.abs(two_grid), np.abs(exact), atol=1e-6)
@@ -102,23 +102,28 @@ def test_coarse_option_chooses_on_decimated_copies_and_refines_on_the_full_meshe
     assert _map_error(col, given.point_map, d) < 3.0
 
 
-def test_turbo_chooses_on_small_copies_one_way_and_stays_accurate(example, auto, tmp_path_factory):
-    """``TURBO``: copies of ~700 vertices with the full meshes' eigenpairs, no reverse check, no
-    repair round, one subspace step for the full meshes' bases, grid samples for the fine ZoomOut;
-    the map is on the full meshes and close to the default's on this pair (measured 1.24 against
+def test_turbo_chooses_on_small_copies_and_stays_accurate(example, auto, tmp_path_factory):
+    """``TURBO``: copies of ~700 vertices with the full meshes' eigenpairs, the reverse check only
+    where the forward map scores high, no repair round, one subspace step for the full meshes'
+    bases, grid samples for the fine ZoomOut; the map is on the full meshes and close to the default's on this pair (measured 1.24 against
     1.31; 1.26 with the copies' own eigenpairs)."""
-    from ilc.pipeline import TURBO
+    from ilc.pipeline import TURBO, decimated_copy, reverse_skipped
 
     col, a, b = example
     corr = correspond(a, b, config=PipelineConfig(**TURBO))
     ns, nt = corr.resolution
     assert 500 < ns < 1000 and 500 < nt < 1000
-    assert corr.reverse is None and not ({"reverse", "repair"} & set(corr.timings))
+    # the reverse check only above turbo's thresholds (reverse_below, reverse_below_product)
+    assert "repair" not in corr.timings and corr.reverse is not None
+    assert corr.reverse["skipped"] == ("reverse" not in corr.timings)
+    assert corr.reverse["skipped"] == reverse_skipped(corr, PipelineConfig(**TURBO))
     assert {"decimate", "fine"} <= set(corr.timings) and corr.fmap.shape == (100, 100)
     assert corr.point_map.shape == (a.n_vertices,) and len(np.unique(corr.point_map)) > 3000
     # the fine bases: one step from the copies' eigenvectors, kept under their own key, and the
     # copies the choice was made on carry them (copy_spectrum="fine")
-    assert (100, ns, 1) in a.__dict__["_memo"]["two_grid_eigenbasis"]
+    # (their start block, the plain copy's eigenvectors, solved in float32 and not kept on it)
+    assert (100, ns, 1, True) in a.__dict__["_memo"]["two_grid_eigenbasis"]
+    assert decimated_copy(a, PipelineConfig(**TURBO)).__dict__.get("_eigenbasis") is None
     carried = list(a.__dict__["_memo"]["coarse_copy_fine_spectrum"].values())
     assert len(carried) == 1 and carried[0].eigenbasis_given and carried[0].n_vertices == ns
     d = tmp_path_factory.mktemp("gtt")
@@ -792,8 +797,13 @@ def test_reverse_check_is_left_out_below_reverse_below(example):
     run = correspond(a, b, config=replace(cfg, reverse_below=0.99 * e))
     assert not run.reverse["skipped"] and "reverse" in run.timings
     assert np.array_equal(run.point_map, checked.point_map) and run.direction == checked.direction
-    # a pair scored in the product form always gets the check (its energies are on another scale)
+    # a pair scored in the product form (energies on another scale) has its own threshold,
+    # reverse_below_product, None by default: the check on every such pair
     product = SimpleNamespace(energy_form="product", energy={"energy": 1e-6})
     assert not reverse_skipped(product, PipelineConfig(reverse_below=1.0))
+    assert reverse_skipped(product, PipelineConfig(reverse_below=None, reverse_below_product=2e-6))
+    assert not reverse_skipped(product, PipelineConfig(reverse_below=1.0, reverse_below_product=5e-7))
+    sum_form = SimpleNamespace(energy_form="sum", energy={"energy": 0.5})
+    assert not reverse_skipped(sum_form, PipelineConfig(reverse_below=None, reverse_below_product=1.0))
     assert reverse_skipped(SimpleNamespace(energy_form="sum", energy={"energy": 0.5}), PipelineConfig(reverse_below=0.6))
     assert not reverse_skipped(SimpleNamespace(energy_form="sum", energy={"energy": 0.01}), PipelineConfig(reverse_below=None))

@@ -202,6 +202,15 @@ def test_small_eigenproblems_are_solved_densely_with_arpacks_answer(monkeypatch)
     np.testing.assert_allclose(V.T @ (mass[:, None] * V), np.eye(k), atol=1e-10)
     overlap = np.linalg.svd(V_arpack[:, :36].T @ (mass[:, None] * V[:, :36]), compute_uv=False)
     assert overlap.min() > 1 - 1e-8
+    # precision="single": a float32 solve, float64 results, close to the double one (not exact)
+    w32, V32 = basis.laplacian_eigenbasis(L, M, k, precision="single")
+    assert w32.dtype == np.float64 and V32.dtype == np.float64 and V32.shape == V.shape
+    np.testing.assert_allclose(w32[1:], w[1:], rtol=1e-3)
+    assert not np.array_equal(w32, w)
+    overlap = np.linalg.svd(V[:, :36].T @ (mass[:, None] * V32[:, :36]), compute_uv=False)
+    assert overlap.min() > 1 - 1e-4
+    with pytest.raises(InvalidArgumentError):
+        basis.laplacian_eigenbasis(L, M, k, precision="half")
 
 
 def test_two_grid_eigenbasis_from_a_coarse_sphere_matches_arpack():

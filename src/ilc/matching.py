@@ -172,6 +172,9 @@ def _orientation_cost(theta_a: np.ndarray, theta_b: np.ndarray, sign: float = 1.
 def score_assignments(ca: LandmarkCandidates, cb: LandmarkCandidates, slots: np.ndarray, weights=None):
     """Cue costs of many assignments of the same size.
 
+    The orientation cue is :func:`_orientation_cost` (and its mirror), computed from tables
+    over candidate pairs rather than per assignment.
+
     Parameters
     ----------
     slots : (h, p, 2) int
@@ -185,16 +188,26 @@ def score_assignments(ca: LandmarkCandidates, cb: LandmarkCandidates, slots: np.
     w = dict(DEFAULT_WEIGHTS, **(weights or {}))
     ia, ib = slots[..., 0], slots[..., 1]
     p = slots.shape[1]
-    ta = ca.angles[ia[:, :, None], ia[:, None, :]]
-    tb = cb.angles[ib[:, :, None], ib[:, None, :]]
-    o = _orientation_cost(ta, tb)
-    o_mirror = _orientation_cost(ta, tb, sign=-1.0)
-    ga = ca.geodesic[ia[:, :, None], ia[:, None, :]]
-    gb = cb.geodesic[ib[:, :, None], ib[:, None, :]]
-    g = np.abs(ga - gb).sum(axis=(1, 2)) / (p * (p - 1))
-    c = np.linalg.norm(ca.hks[ia] - cb.hks[ib], axis=2).mean(axis=1) / np.sqrt(ca.hks.shape[1])
+    # every cue from tables over candidate pairs (a, b) -> q = a * nb + b, gathered per assignment:
+    # the matcher scores up to ~90k assignments of 5 pairs (7 candidates each), and gathering the
+    # angles and distances of both shapes separately, then combining them, was most of its time
+    na, nb = len(ca.indices), len(cb.indices)
+    q = ia * nb + ib
+    za, zb = np.exp(1j * ca.angles), np.exp(1j * cb.angles)
+    # rot[(a, b), (a', b')]: the rotation that takes direction a -> a' at a onto b -> b' at b
+    rot = (zb[None, :, None, :] * np.conj(za)[:, None, :, None]).reshape(na * nb, na * nb)
+    rot_mirror = (zb[None, :, None, :] * za[:, None, :, None]).reshape(na * nb, na * nb)
+    np.fill_diagonal(rot, 0.0)  # within an assignment q_i == q_j only where i == j
+    np.fill_diagonal(rot_mirror, 0.0)
+    qi, qj = q[:, :, None], q[:, None, :]
+    o = 1.0 - (np.abs(rot[qi, qj].sum(axis=2)) / (p - 1)).mean(axis=1)
+    o_mirror = 1.0 - (np.abs(rot_mirror[qi, qj].sum(axis=2)) / (p - 1)).mean(axis=1)
+    misfit = np.abs(ca.geodesic[:, None, :, None] - cb.geodesic[None, :, None, :]).reshape(na * nb, na * nb)
+    g = misfit[qi, qj].sum(axis=(1, 2)) / (p * (p - 1))
+    hks = (np.linalg.norm(ca.hks[:, None, :] - cb.hks[None, :, :], axis=2) / np.sqrt(ca.hks.shape[1])).ravel()
+    c = hks[q].mean(axis=1)
     if np.all(np.isfinite(ca.scores)) and np.all(np.isfinite(cb.scores)):
-        s = np.abs(ca.scores[ia] - cb.scores[ib]).mean(axis=1)
+        s = np.abs(ca.scores[:, None] - cb.scores[None, :]).ravel()[q].mean(axis=1)
     else:
         s = np.zeros(len(slots))
     cost = w["orientation"] * o + w["descriptor"] * c + w["geodesic"] * g + w["score"] * s - w["size"] * p

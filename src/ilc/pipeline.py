@@ -42,7 +42,8 @@ The steps, each timed in ``Correspondence.timings``:
    and it replaces the forward map where it scores lower in the reverse check's product
    energy (``PipelineConfig.reverse_weights``; the two directions find and match landmarks
    with the roles exchanged, and fail on different pairs). Left out where the forward map
-   already scores below ``PipelineConfig.reverse_below`` (:func:`reverse_skipped`).
+   already scores below ``PipelineConfig.reverse_below`` (``reverse_below_product`` where it is
+   scored in the product form; :func:`reverse_skipped`).
 8. Optionally (``PipelineConfig.coarse_vertices``, ``ilc match --coarse``), for the ZoomOut
    methods steps 1-7 run on decimated copies of the two shapes and the chosen map is then
    carried to the full meshes and refined there by ZoomOut (:func:`_fine_map`): faster. With
@@ -266,6 +267,9 @@ class PipelineConfig:
     victoria4; 0.55 would have cost TOSCA_r 2.49 -> 2.54). The energies of the decimated copies
     are higher: :data:`COARSE_FAST` sets 0.75; ``--coarse`` keeps 0.45 (2 % / 3 % of pairs left
     out, no mean changed in the third decimal, ``*.coarse_2grid.jsonl``).
+    ``reverse_below_product``: the same for pairs scored in the product form (whose energies are
+    products of the terms, ~1e-5 to 1e-3 on turbo's copies); None (the default): the reverse
+    check on every such pair.
     ``reverse_weights``: exponents of the reverse check's product energy, in which both final
     maps are scored source -> target (:func:`reverse_check`); None: the previous rule. Chosen
     with ``benchmarks/reverse_rule.py`` on 62 TOSCA_r pairs
@@ -354,7 +358,9 @@ class PipelineConfig:
     body turned round, tr_reg_006 -> tr_reg_032; TOSCA_r 3.30 -> 3.31), so only :data:`TURBO` takes
     it. About free in time: the bases are solved once either way, the carrying costs ~0.03 s a pair
     (``benchmarks/correspondence_speed.py --variants turbo-own,turbo``: median 5.0x / 5.2x pyFM's
-    speed against 5.2x / 5.3x with the copies' own eigenpairs, in the same run).
+    speed against 5.2x / 5.3x with the copies' own eigenpairs, in the same run). The copy's own
+    eigenvectors are then only the fine bases' start block: solved in float32 and not kept
+    (:func:`_fine_eigenbasis`).
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -433,6 +439,7 @@ class PipelineConfig:
     reverse_guard: tuple | None = (1.2, 0.5)
     reverse_weights: dict | None = field(default_factory=lambda: dict(REVERSE_WEIGHTS))
     reverse_below: float | None = 0.45
+    reverse_below_product: float | None = None
     refined_product_weights: dict | None = None
     coarse_vertices: int | None = None
     coarse_factor: float = 1.5
@@ -474,21 +481,23 @@ FAST = {"refine_target_samples": 3000, "duplicate_share": 0.02, "k_polish": None
 COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark_weight": 10.0, "reverse_below": 0.75}
 
 #: ``ilc match --turbo``: :data:`COARSE_FAST` on copies of ~700 vertices that carry the full meshes'
-#: eigenpairs (``copy_spectrum``), without the reverse check and the repair round, the veto among the
-#: ``recheck`` maps only (``veto_depth``), one subspace-iteration step for the full meshes' bases
-#: (``fine_steps``) and grid samples for their ZoomOut (``refine_sampling``). The fastest setting:
-#: 5.0x / 5.2x pyFM's speed (median of ten FAUST_r / TOSCA_r pairs,
-#: ``benchmarks/correspondence_speed.py --variants turbo-own,turbo``; with the copies' own eigenpairs
-#: 5.2x / 5.3x in the same run, 5.0-5.2x / 5.0x in two earlier ones). Full lists
-#: (``benchmarks/results/*.turbo_fine.jsonl``): FAUST_r 2.41, TOSCA_r 3.62 (the copies' own eigenpairs,
-#: ``*.turbo.jsonl``: 2.58 / 4.07; :data:`COARSE_FAST` 1.73 / 3.30; pyFM 6.62 / 5.21 on every third
-#: pair); without the reverse check more maps come out turned round (FAUST_r 4 maps above 5, TOSCA_r
-#: 37; with it, ``*.turbo_fine_rev.jsonl``, 2.22 / 3.17, for 1.2-1.4x the time
-#: a FAUST_r pair in a scratch timing of ten pairs with the copies' own eigenpairs). With the copies' own
-#: eigenpairs each cut put back alone (``*.turbo_rev / _c1000 / _repair.jsonl``): the reverse check
-#: 2.20 / 3.83, 1000-vertex copies 2.13 / 4.15, the repair round 2.73 / 4.12.
-TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_check": False, "repair_rounds": 0, "veto_depth": 3,
-         "fine_steps": 1, "refine_sampling": "grid", "copy_spectrum": "fine"}
+#: eigenpairs (``copy_spectrum``), without the repair round, the veto among the ``recheck`` maps only
+#: (``veto_depth``), one subspace-iteration step for the full meshes' bases (``fine_steps``) and grid
+#: samples for their ZoomOut (``refine_sampling``), and the reverse check only where the forward map
+#: scores at least 0.95 (sum form) or 1e-4 (product form; ``reverse_below_product``). The fastest
+#: setting. Full lists (``benchmarks/results/*.turbo_gate.jsonl``): FAUST_r 2.40, TOSCA_r 3.23, the
+#: reverse check run on 17 % / 29 % of the pairs; without it (``*.turbo_fine.jsonl``) 2.41 / 3.62, with
+#: it wherever COARSE_FAST's gate lets it (``*.turbo_fine_rev.jsonl``, 30 % / 44 % of the pairs)
+#: 2.22 / 3.17. The gate was chosen on those records (``benchmarks/reverse_gate.py
+#: --product-thresholds``, in-sample: the reverse map mended most where the forward map scored high;
+#: at 2e-5 FAUST_r keeps its one mended body, 2.22, but TOSCA_r runs the check on 67 % of its pairs).
+#: Speed: see the README (``benchmarks/correspondence_speed.py --variants turbo-one-way,turbo``).
+#: With the copies' own eigenpairs (``*.turbo.jsonl``): 2.58 / 4.07; :data:`COARSE_FAST` 1.73 / 3.30;
+#: pyFM 6.62 / 5.21 on every third pair. With the copies' own eigenpairs each cut put back alone
+#: (``*.turbo_rev / _c1000 / _repair.jsonl``): the reverse check 2.20 / 3.83, 1000-vertex copies
+#: 2.13 / 4.15, the repair round 2.73 / 4.12.
+TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_below": 0.95, "reverse_below_product": 1e-4,
+         "repair_rounds": 0, "veto_depth": 3, "fine_steps": 1, "refine_sampling": "grid", "copy_spectrum": "fine"}
 
 
 @dataclass
@@ -1356,13 +1365,13 @@ def reversed_map(source: Shape, target: Shape, point_map_ts, k: int):
 
 
 def reverse_skipped(corr: Correspondence, config: PipelineConfig | None = None) -> bool:
-    """Whether :func:`reverse_check` leaves ``corr`` as it is without a reverse run: its energy is in
-    the sum form and below ``reverse_below`` (a map that keeps distances, covers the target and
-    turns few triangles, which the reverse map seldom beats; measured: see
-    ``PipelineConfig.reverse_below`` and :data:`COARSE_FAST`)."""
+    """Whether :func:`reverse_check` leaves ``corr`` as it is without a reverse run: its energy is
+    below ``reverse_below`` (sum form) or ``reverse_below_product`` (product form): a map that
+    keeps distances, covers the target and turns few triangles, which the reverse map seldom
+    beats (measured: see ``PipelineConfig.reverse_below``, :data:`COARSE_FAST` and :data:`TURBO`)."""
     cfg = config or PipelineConfig()
-    return (cfg.reverse_below is not None and corr.energy_form == "sum"
-            and float(corr.energy["energy"]) < cfg.reverse_below)
+    below = cfg.reverse_below if corr.energy_form == "sum" else cfg.reverse_below_product
+    return below is not None and float(corr.energy["energy"]) < below
 
 
 def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Correspondence,
@@ -1607,11 +1616,19 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
     if m < k:
         return shape.eigenbasis(k)[1]
 
+    # with the full mesh's eigenpairs carried to the copies, the plain copy's own are only this
+    # start block, which the subspace step refines: solved in float32 (half the time, ~0.07 s a
+    # pair at 700 vertices) and not kept on the copy
+    single = cfg.copy_spectrum == "fine"
+
     def solve():
-        from .spectral.basis import interpolation_matrix, refined_eigenbasis
+        from .spectral.basis import interpolation_matrix, laplacian_eigenbasis, refined_eigenbasis
 
         L, M = shape.laplacian
-        coarse_evals, coarse_evecs = coarse.eigenbasis(m)
+        if single:
+            coarse_evals, coarse_evecs = laplacian_eigenbasis(*coarse.laplacian, m, precision="single")
+        else:
+            coarse_evals, coarse_evecs = coarse.eigenbasis(m)
         start = interpolation_matrix(coarse.vertices, shape.vertices) @ coarse_evecs
         # fine_steps=1: that one step, kept whatever its residual (~0.25 on FAUST_r shapes, so not
         # computed), its shift the copy's first eigenvalue (no Rayleigh-Ritz of the start needed)
@@ -1624,7 +1641,7 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
             return shape.eigenbasis(k)[1]
         return evecs if one or residual <= TWO_GRID_TOLERANCE else shape.eigenbasis(k)[1]
 
-    return shape.memo("two_grid_eigenbasis", (k, coarse.n_vertices, cfg.fine_steps), solve, max_entries=4)
+    return shape.memo("two_grid_eigenbasis", (k, coarse.n_vertices, cfg.fine_steps, single), solve, max_entries=4)
 
 
 def _fine_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map,
@@ -1709,7 +1726,9 @@ def correspond(
         with timer("decimate"):
             cs, ct = decimated_copy(source, cfg), decimated_copy(target, cfg)
         if cs is not source or ct is not target:
-            if cfg.fine_basis == "two_grid":  # one solve on each copy for its own use and the fine basis
+            # one solve on each copy for its own use and the fine basis; with copy_spectrum="fine"
+            # the copy uses the full mesh's, and the fine basis starts from a float32 solve
+            if cfg.fine_basis == "two_grid" and cfg.copy_spectrum != "fine":
                 k = _fine_k(source, target, cfg)
                 with timer("spectra"):
                     for full, copy in ((source, cs), (target, ct)):

@@ -7,8 +7,10 @@ import scipy.sparse as sp
 import scipy.linalg as la
 import scipy.sparse.linalg as sla
 
+from ..errors import InvalidArgumentError
 
-def laplacian_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, seed: int = 0):
+
+def laplacian_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, seed: int = 0, precision: str = "double"):
     """Smallest ``k`` eigenpairs of ``L phi = lambda M phi``.
 
     Parameters
@@ -21,15 +23,22 @@ def laplacian_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, seed: int = 0):
         Seeds the Lanczos start vector, so the basis (signs included) is reproducible. Where
         ``n <= DENSE_FACTOR * k`` the problem is solved densely instead (LAPACK, deterministic;
         faster there, see :data:`DENSE_FACTOR`).
+    precision : {"double", "single"}
+        "single": the dense solve in float32 (about half the time: 0.034 s against 0.074 s at
+        700 vertices, k = 130, single threaded), eigenvalues good to ~1e-7 of the largest
+        eigenvalue of the matrix only. For start blocks that are refined afterwards (the
+        two-grid bases of ``--turbo``), not for bases used as they are. ARPACK ignores it.
 
     Returns
     -------
     evals : (k,) float64, ascending (first ~0)
     evecs : (n, k) float64, M-orthonormal
     """
+    if precision not in ("double", "single"):
+        raise InvalidArgumentError(f"precision must be 'double' or 'single', got {precision!r}")
     n = L.shape[0]
     if n <= DENSE_FACTOR * k:
-        return _dense_eigenbasis(L, M, k)
+        return _dense_eigenbasis(L, M, k, np.float32 if precision == "single" else np.float64)
     v0 = np.random.default_rng(seed).standard_normal(n)
     # shift-invert around a small negative sigma: L - sigma M is positive definite
     sigma = -1e-8 * abs(L.diagonal()).mean()
@@ -55,15 +64,17 @@ def laplacian_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, seed: int = 0):
 DENSE_FACTOR = 6
 
 
-def _dense_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int):
-    """:func:`laplacian_eigenbasis` by LAPACK on the dense ``M^-1/2 L M^-1/2`` (small meshes)."""
+def _dense_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, dtype=np.float64):
+    """:func:`laplacian_eigenbasis` by LAPACK on the dense ``M^-1/2 L M^-1/2`` (small meshes),
+    solved in ``dtype``; float64 results."""
     r = 1.0 / np.sqrt(np.asarray(M.diagonal()).ravel())
     A = (L.toarray() * r[:, None]) * r[None, :]
     k = min(k, A.shape[0])
-    evals, U = la.eigh(0.5 * (A + A.T), subset_by_index=[0, k - 1], driver="evr", check_finite=False)
-    evals = evals.copy()
+    evals, U = la.eigh((0.5 * (A + A.T)).astype(dtype, copy=False), subset_by_index=[0, k - 1], driver="evr",
+                       check_finite=False)
+    evals = evals.astype(np.float64)
     evals[0] = max(evals[0], 0.0)
-    return evals, U * r[:, None]
+    return evals, U.astype(np.float64) * r[:, None]
 
 
 def eigenvalues_below(L: sp.spmatrix, M: sp.spmatrix, s: float) -> int:
