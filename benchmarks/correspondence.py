@@ -223,16 +223,15 @@ def parse_overrides(items) -> dict:
 def close_calls(auto, margin: float = 0.05, share: float = 0.2):
     """How well ``Correspondence.alternatives`` warns of a wrong map: maps with a rival that scores
     within ``margin`` (relative) and sends more than ``share`` of the vertices elsewhere."""
+    from types import SimpleNamespace
+
+    from ilc.pipeline import close_call
+
     rows = [x for x in auto if "alternatives" in x]
     if not rows:
         return
-
-    def relative(x, a):
-        s = x["final_score"]
-        return a["score"] / s - 1 if x["energy_form"] == "product" else (a["score"] - s) / max(abs(s), 1e-12)
-
-    flag = np.array([any(relative(x, a) < margin and a["disagreement"] > share for a in x["alternatives"])
-                     for x in rows])
+    flag = np.array([close_call(SimpleNamespace(score=x["final_score"], energy_form=x["energy_form"],
+                                                alternatives=x["alternatives"]), margin, share) for x in rows])
     err = np.array([x["error"] for x in rows])
     bad = err > 5
     print(f"close calls (a rival within {100 * margin:.0f} % of the score sending > {100 * share:.0f} % of the "

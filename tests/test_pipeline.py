@@ -805,5 +805,23 @@ def test_reverse_check_is_left_out_below_reverse_below(example):
     assert not reverse_skipped(product, PipelineConfig(reverse_below=1.0, reverse_below_product=5e-7))
     sum_form = SimpleNamespace(energy_form="sum", energy={"energy": 0.5})
     assert not reverse_skipped(sum_form, PipelineConfig(reverse_below=None, reverse_below_product=1.0))
+    # reverse_close_call: below the threshold too where a rival scored within the margin and
+    # sends more than the share of the vertices elsewhere (close_call)
+    from ilc.pipeline import close_call
+
+    rival = {"score": 0.52, "disagreement": 0.3}
+    close = SimpleNamespace(energy_form="sum", energy={"energy": 0.5}, score=0.5, alternatives=[rival])
+    assert close_call(close) and not close_call(close, margin=0.03) and not close_call(close, share=0.4)
+    far = SimpleNamespace(energy_form="sum", energy={"energy": 0.5}, score=0.5,
+                          alternatives=[{"score": 0.6, "disagreement": 0.9}, {"score": 0.51, "disagreement": 0.01}])
+    assert not close_call(far)
+    gated = PipelineConfig(reverse_below=0.6, reverse_close_call=(0.05, 0.2))
+    assert not reverse_skipped(close, gated) and reverse_skipped(far, gated)
+    assert reverse_skipped(close, replace(gated, reverse_close_call=None))
+    # the product form compares ratios
+    prod = SimpleNamespace(energy_form="product", energy={"energy": 1e-5}, score=1e-5,
+                           alternatives=[{"score": 1.04e-5, "disagreement": 0.5}])
+    assert close_call(prod)
+    assert not close_call(SimpleNamespace(**{**vars(prod), "alternatives": [{"score": 2e-5, "disagreement": 0.5}]}))
     assert reverse_skipped(SimpleNamespace(energy_form="sum", energy={"energy": 0.5}), PipelineConfig(reverse_below=0.6))
     assert not reverse_skipped(SimpleNamespace(energy_form="sum", energy={"energy": 0.01}), PipelineConfig(reverse_below=None))

@@ -271,9 +271,11 @@ def match(
         "(FAUST_r 1.93 / TOSCA_r 3.25 against the default's 1.76 / 2.49).",
     ),
     turbo: bool = typer.Option(
-        False, "--turbo", help="The fastest setting: --coarse --fast on copies of ~700 vertices, without the "
-        "reverse check and the repair round: ~5x pyFM's speed (median of ten pairs), less accurate than the "
-        "default (full lists FAUST_r 2.58 / TOSCA_r 4.07; pyFM 6.62 / 5.21 on every third pair).",
+        False, "--turbo", help="The fastest setting: --coarse --fast on copies of ~700 vertices that carry the "
+        "full meshes' eigenpairs, without the repair round, the reverse check only where the map scores high "
+        "or the choice was close: ~5x pyFM's speed (median of ten pairs: FAUST_r 5.7x, TOSCA_r 5.2x), less "
+        "accurate than the default (full lists FAUST_r 2.23 / TOSCA_r 3.22 against 1.76 / 2.49; pyFM 6.62 / "
+        "5.21 on every third pair).",
     ),
     energy: str = typer.Option(
         "auto", "--energy",

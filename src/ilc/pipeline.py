@@ -270,6 +270,10 @@ class PipelineConfig:
     ``reverse_below_product``: the same for pairs scored in the product form (whose energies are
     products of the terms, ~1e-5 to 1e-3 on turbo's copies); None (the default): the reverse
     check on every such pair.
+    ``reverse_close_call``: (margin, share): the reverse check runs below those thresholds too
+    where the forward choice was a close call (:func:`close_call`: a rival within ``margin`` of
+    the chosen map's score sends more than ``share`` of the vertices elsewhere); None: the
+    thresholds alone. :data:`TURBO` sets (0.05, 0.2).
     ``reverse_weights``: exponents of the reverse check's product energy, in which both final
     maps are scored source -> target (:func:`reverse_check`); None: the previous rule. Chosen
     with ``benchmarks/reverse_rule.py`` on 62 TOSCA_r pairs
@@ -440,6 +444,7 @@ class PipelineConfig:
     reverse_weights: dict | None = field(default_factory=lambda: dict(REVERSE_WEIGHTS))
     reverse_below: float | None = 0.45
     reverse_below_product: float | None = None
+    reverse_close_call: tuple | None = None
     refined_product_weights: dict | None = None
     coarse_vertices: int | None = None
     coarse_factor: float = 1.5
@@ -484,20 +489,24 @@ COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark
 #: eigenpairs (``copy_spectrum``), without the repair round, the veto among the ``recheck`` maps only
 #: (``veto_depth``), one subspace-iteration step for the full meshes' bases (``fine_steps``) and grid
 #: samples for their ZoomOut (``refine_sampling``), and the reverse check only where the forward map
-#: scores at least 0.95 (sum form) or 1e-4 (product form; ``reverse_below_product``). The fastest
-#: setting. Full lists (``benchmarks/results/*.turbo_gate.jsonl``): FAUST_r 2.40, TOSCA_r 3.23, the
-#: reverse check run on 17 % / 29 % of the pairs; without it (``*.turbo_fine.jsonl``) 2.41 / 3.62, with
-#: it wherever COARSE_FAST's gate lets it (``*.turbo_fine_rev.jsonl``, 30 % / 44 % of the pairs)
-#: 2.22 / 3.17. The gate was chosen on those records (``benchmarks/reverse_gate.py
-#: --product-thresholds``, in-sample: the reverse map mended most where the forward map scored high;
-#: at 2e-5 FAUST_r keeps its one mended body, 2.22, but TOSCA_r runs the check on 67 % of its pairs).
-#: Speed: see the README (``benchmarks/correspondence_speed.py --variants turbo-one-way,turbo``).
+#: scores at least 0.95 (sum form) or 1e-4 (product form; ``reverse_below_product``) or its choice
+#: was a close call (``reverse_close_call``). The fastest setting. Full lists
+#: (``benchmarks/results/*.turbo_close.jsonl``): FAUST_r 2.23, TOSCA_r 3.22, the reverse check run on
+#: 22 % / 31 % of the pairs; without the close calls (``*.turbo_gate.jsonl``) 2.40 / 3.23 on 17 % /
+#: 29 %; without the check (``*.turbo_fine.jsonl``) 2.41 / 3.62; with it wherever COARSE_FAST's gate
+#: lets it (``*.turbo_fine_rev.jsonl``, 58 % / 94 % of the pairs) 2.22 / 3.17. The thresholds were
+#: chosen on those records (``benchmarks/reverse_gate.py --product-thresholds``, in-sample: the
+#: reverse map mended most where the forward map scored high; at 2e-5 the check would run on 67 %
+#: of the TOSCA_r pairs); the close calls (the report's definition of them, not tuned) were added
+#: after seeing the one FAUST_r body the thresholds left turned round (tr_reg_026 -> tr_reg_050,
+#: a close call: 54.1 -> 2.4), so they too are chosen on these lists. Speed: see the README
+#: (``benchmarks/correspondence_speed.py --variants turbo-one-way,turbo``).
 #: With the copies' own eigenpairs (``*.turbo.jsonl``): 2.58 / 4.07; :data:`COARSE_FAST` 1.73 / 3.30;
 #: pyFM 6.62 / 5.21 on every third pair. With the copies' own eigenpairs each cut put back alone
 #: (``*.turbo_rev / _c1000 / _repair.jsonl``): the reverse check 2.20 / 3.83, 1000-vertex copies
 #: 2.13 / 4.15, the repair round 2.73 / 4.12.
 TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_below": 0.95, "reverse_below_product": 1e-4,
-         "repair_rounds": 0, "veto_depth": 3, "fine_steps": 1, "refine_sampling": "grid", "copy_spectrum": "fine"}
+         "reverse_close_call": (0.05, 0.2), "repair_rounds": 0, "veto_depth": 3, "fine_steps": 1, "refine_sampling": "grid", "copy_spectrum": "fine"}
 
 
 @dataclass
@@ -1368,10 +1377,27 @@ def reverse_skipped(corr: Correspondence, config: PipelineConfig | None = None) 
     """Whether :func:`reverse_check` leaves ``corr`` as it is without a reverse run: its energy is
     below ``reverse_below`` (sum form) or ``reverse_below_product`` (product form): a map that
     keeps distances, covers the target and turns few triangles, which the reverse map seldom
-    beats (measured: see ``PipelineConfig.reverse_below``, :data:`COARSE_FAST` and :data:`TURBO`)."""
+    beats (measured: see ``PipelineConfig.reverse_below``, :data:`COARSE_FAST` and :data:`TURBO`),
+    unless the choice was a close call (``reverse_close_call``, :func:`close_call`)."""
     cfg = config or PipelineConfig()
     below = cfg.reverse_below if corr.energy_form == "sum" else cfg.reverse_below_product
-    return below is not None and float(corr.energy["energy"]) < below
+    if below is None or float(corr.energy["energy"]) >= below:
+        return False
+    return cfg.reverse_close_call is None or not close_call(corr, *cfg.reverse_close_call)
+
+
+def close_call(corr: Correspondence, margin: float = 0.05, share: float = 0.2) -> bool:
+    """Whether the choice of ``corr`` was a close call: one of its ``alternatives`` scores within
+    ``margin`` of its ``score`` (relative: a ratio in the product form, a difference over
+    ``|score|`` in the sum form) and sends more than ``share`` of the sampled vertices elsewhere
+    (``disagreement``). On turbo's full-list maps (``benchmarks/correspondence.py --report``,
+    ``*.report_turbo_fine.txt``) it flagged 24 of 284 TOSCA_r maps, 10 of the 37 with error > 5."""
+    s = float(corr.score)
+    for alt in corr.alternatives:
+        rel = alt["score"] / s - 1 if corr.energy_form == "product" else (alt["score"] - s) / max(abs(s), 1e-12)
+        if rel < margin and alt["disagreement"] > share:
+            return True
+    return False
 
 
 def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Correspondence,
