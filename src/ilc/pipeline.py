@@ -506,7 +506,8 @@ COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark
 #: (``*.turbo_rev / _c1000 / _repair.jsonl``): the reverse check 2.20 / 3.83, 1000-vertex copies
 #: 2.13 / 4.15, the repair round 2.73 / 4.12.
 TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_below": 0.95, "reverse_below_product": 1e-4,
-         "reverse_close_call": (0.05, 0.2), "repair_rounds": 0, "veto_depth": 3, "fine_steps": 1, "refine_sampling": "grid", "copy_spectrum": "fine"}
+         "reverse_close_call": (0.05, 0.2), "repair_rounds": 0, "veto_depth": 3, "fine_steps": 1,
+         "refine_sampling": "grid", "copy_spectrum": "fine"}
 
 
 @dataclass
@@ -1394,7 +1395,8 @@ def close_call(corr: Correspondence, margin: float = 0.05, share: float = 0.2) -
     ``*.report_turbo_fine.txt``) it flagged 24 of 284 TOSCA_r maps, 10 of the 37 with error > 5."""
     s = float(corr.score)
     for alt in corr.alternatives:
-        rel = alt["score"] / s - 1 if corr.energy_form == "product" else (alt["score"] - s) / max(abs(s), 1e-12)
+        rel = (alt["score"] / max(s, 1e-300) - 1 if corr.energy_form == "product"
+               else (alt["score"] - s) / max(abs(s), 1e-12))
         if rel < margin and alt["disagreement"] > share:
             return True
     return False

@@ -24,10 +24,11 @@ def laplacian_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, seed: int = 0, 
         ``n <= DENSE_FACTOR * k`` the problem is solved densely instead (LAPACK, deterministic;
         faster there, see :data:`DENSE_FACTOR`).
     precision : {"double", "single"}
-        "single": the dense solve in float32 (about half the time: 0.034 s against 0.074 s at
-        700 vertices, k = 130, single threaded), eigenvalues good to ~1e-7 of the largest
-        eigenvalue of the matrix only. For start blocks that are refined afterwards (the
-        two-grid bases of ``--turbo``), not for bases used as they are. ARPACK ignores it.
+        "single": the dense solve in float32 (about half the time: 0.042-0.048 s against
+        0.080-0.083 s on a 695-vertex copy of tr_reg_000, k = 130, single threaded),
+        eigenvalues good to ~1e-7 of the largest eigenvalue of the matrix only. For start
+        blocks that are refined afterwards (the two-grid bases of ``--turbo``), not for bases
+        used as they are. ARPACK ignores it.
 
     Returns
     -------
