@@ -1623,6 +1623,14 @@ def _fine_basis_size(coarse: Shape, k: int) -> int:
     return min(int(np.ceil(TWO_GRID_FACTOR * k)), coarse.n_vertices - 1)
 
 
+def _copy_basis_is_start_only(cfg: PipelineConfig) -> bool:
+    """Whether a plain copy's own eigenpairs serve only as the start block of the full mesh's
+    two-grid basis: with ``copy_spectrum="fine"`` the copy the choice is made on carries the full
+    mesh's. They are then solved in float32 (half the time, ~0.07 s a pair at 700 vertices) and
+    not kept on the copy (:func:`_fine_eigenbasis`), and not solved ahead (:func:`correspond`)."""
+    return cfg.copy_spectrum == "fine"
+
+
 def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -> np.ndarray:
     """(n, k) eigenvectors of ``shape`` for the fine ZoomOut (``PipelineConfig.fine_basis``).
 
@@ -1644,10 +1652,7 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
     if m < k:
         return shape.eigenbasis(k)[1]
 
-    # with the full mesh's eigenpairs carried to the copies, the plain copy's own are only this
-    # start block, which the subspace step refines: solved in float32 (half the time, ~0.07 s a
-    # pair at 700 vertices) and not kept on the copy
-    single = cfg.copy_spectrum == "fine"
+    single = _copy_basis_is_start_only(cfg)
 
     def solve():
         from .spectral.basis import interpolation_matrix, laplacian_eigenbasis, refined_eigenbasis
@@ -1754,9 +1759,8 @@ def correspond(
         with timer("decimate"):
             cs, ct = decimated_copy(source, cfg), decimated_copy(target, cfg)
         if cs is not source or ct is not target:
-            # one solve on each copy for its own use and the fine basis; with copy_spectrum="fine"
-            # the copy uses the full mesh's, and the fine basis starts from a float32 solve
-            if cfg.fine_basis == "two_grid" and cfg.copy_spectrum != "fine":
+            # one solve on each copy for its own use and the fine basis (unless it only starts it)
+            if cfg.fine_basis == "two_grid" and not _copy_basis_is_start_only(cfg):
                 k = _fine_k(source, target, cfg)
                 with timer("spectra"):
                     for full, copy in ((source, cs), (target, ct)):
