@@ -32,7 +32,7 @@ def _root(
     ctx: typer.Context,
     threads: int = typer.Option(
         1, "--threads", min=0, envvar="ILC_THREADS",
-        help="BLAS / OpenMP threads for the command (0: the libraries' own default). One was 1.7-2.6x "
+        help="BLAS / OpenMP threads for the command (0: the libraries' own default). One was 1.5-3.5x "
              "faster than the default on the 2-core machine measured (benchmarks/threads.py).",
     ),
 ):
@@ -48,7 +48,7 @@ def _limit_threads(n: int):
     """Limit every BLAS / OpenMP pool of the process to ``n`` threads; returns the undo.
 
     Why one by default: measured on the shipped pair and a TOSCA_r pair (2-core machine), the
-    default pipeline and --turbo took 1.7-2.6x as long with the libraries' own thread counts
+    default pipeline and --turbo took 1.5-3.5x as long with the libraries' own thread counts
     (``benchmarks/threads.py``, ``benchmarks/results/threads.txt``). numpy's and scipy's wheels
     each bring an OpenBLAS with a thread per core, and ilc's dense products are many and small
     (functional maps, ZoomOut steps on samples); which waits cost the time was not measured.
