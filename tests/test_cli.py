@@ -147,15 +147,17 @@ def test_match_json_map_file_and_pictures(tmp_path):
     src, tgt = _example_paths()
     out = tmp_path / "map.txt"
     png, page = tmp_path / "m.png", tmp_path / "m.html"
-    r = runner.invoke(app, ["match", str(src), str(tgt), "-o", str(out), "--json", "--render", str(png), "--html", str(page)])
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--accurate", "-o", str(out), "--json", "--render", str(png),
+                            "--html", str(page)])
     assert r.exit_code == 0, r.output
     res = json.loads(r.stdout)
     for key in ("landmark_pairs", "confidence", "hypothesis", "repairs", "seconds", "timings"):
         assert key in res
+    assert res["pipeline"] == "accurate"
     assert res["reverse"]["kept"] == (res["direction"] == "reverse")
     # this pair's forward map scores below reverse_below: no reverse run
     assert res["reverse"]["skipped"] and "reverse" not in res["timings"]
-    assert res["resolution"] is None and "fine" not in res["timings"]  # full resolution by default
+    assert res["resolution"] is None and "fine" not in res["timings"]  # --accurate: full resolution
     assert any(h["name"].startswith("relocated, swap") for h in res["hypotheses"])
     assert "repair" in res["timings"]
     # the rival maps the choice was made among (on this pair every one scores worse)
@@ -214,13 +216,14 @@ def test_match_coarse_says_where_a_mesh_could_not_be_decimated(monkeypatch):
     monkeypatch.setattr(ilc.meshops, "decimate", broken)
     r, seen = _match_seeing_config(monkeypatch, "--coarse", "--fast", "--one-way", "--no-repair")
     assert r.exit_code == 0, r.output
-    assert r.stderr.count("the decimation failed; --coarse used the full mesh") == 2
+    assert r.stderr.count("the decimation failed; the map was chosen on the full mesh") == 2
     assert "Traceback" not in r.output
 
 
 def test_match_suggests_coarse_on_large_meshes(monkeypatch):
-    """Above LARGE_MESH_VERTICES (lowered here for the shipped 5k pair) the default run says that
-    --coarse is faster; not with --coarse, --quiet or --json."""
+    """Above LARGE_MESH_VERTICES (lowered here for the shipped 5k pair) a full-resolution run
+    (--accurate, --fast) says that --coarse is faster; not with --coarse, --quiet or --json, nor
+    by default (turbo chooses on copies)."""
     import ilc.cli
     import ilc.pipeline as pipeline
 
@@ -229,13 +232,14 @@ def test_match_suggests_coarse_on_large_meshes(monkeypatch):
 
     monkeypatch.setattr(pipeline, "correspond", stop)
     src, tgt = _example_paths()
-    r = runner.invoke(app, ["match", str(src), str(tgt)])
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--accurate"])
     assert "--coarse" not in r.stderr  # 5k: no note
     monkeypatch.setattr(ilc.cli, "LARGE_MESH_VERTICES", 1000)
-    r = runner.invoke(app, ["match", str(src), str(tgt)])
-    assert r.stderr.count("ilc: note:") == 1 and "--coarse" in r.stderr
-    for quiet in (["--coarse"], ["--quiet"], ["--json"]):
-        assert "--coarse (or" not in runner.invoke(app, ["match", str(src), str(tgt), *quiet]).stderr
+    for full in (["--accurate"], ["--fast"]):
+        r = runner.invoke(app, ["match", str(src), str(tgt), *full])
+        assert r.stderr.count("ilc: note:") == 1 and "--coarse" in r.stderr
+    for other in ([], ["--turbo"], ["--accurate", "--coarse"], ["--accurate", "--quiet"], ["--accurate", "--json"]):
+        assert "--coarse (or" not in runner.invoke(app, ["match", str(src), str(tgt), *other]).stderr
 
 
 def test_match_fast_uses_the_fast_settings(monkeypatch):
@@ -253,7 +257,16 @@ def test_match_config_combines_the_speed_options():
     from ilc.cli import match_config
     from ilc.pipeline import COARSE_FAST, COARSE_VERTICES, FAST, PipelineConfig
 
-    assert match_config() == PipelineConfig()
+    from ilc.cli import pipeline_name
+    from ilc.pipeline import TURBO
+
+    # the command's default is turbo (the most accurate setting meeting the 5x speed target)
+    assert match_config() == PipelineConfig(**TURBO) and pipeline_name() == "turbo"
+    assert match_config(accurate=True) == PipelineConfig() and pipeline_name(accurate=True) == "accurate"
+    assert pipeline_name(fast=True) == "fast" and pipeline_name(coarse=True, fast=True) == "coarse-fast"
+    assert pipeline_name(coarse=True, turbo=True) == "turbo"
+    # --no-repair holds on the default too
+    assert match_config(no_repair=True).repair_rounds == 0 and not match_config(no_repair=True).relocate_swaps
     fast = match_config(fast=True)
     assert all(getattr(fast, k) == v for k, v in FAST.items()) and fast.coarse_vertices is None
     both = match_config(fast=True, coarse=True, no_repair=True)
@@ -262,7 +275,6 @@ def test_match_config_combines_the_speed_options():
     assert match_config(coarse=True).coarse_vertices == COARSE_VERTICES
     assert not match_config(fast=True, coarse=True, one_way=True).reverse_check
     assert match_config(coarse=True).reverse_check and match_config(coarse=True).k_polish == PipelineConfig().k_polish
-    from ilc.pipeline import TURBO
 
     turbo = match_config(turbo=True, fast=True, coarse=True)
     assert all(getattr(turbo, k) == v for k, v in TURBO.items()) and turbo.reverse_check
@@ -284,10 +296,17 @@ def test_match_coarse_chooses_on_decimated_copies(monkeypatch):
 
 
 def test_match_turbo_chooses_on_small_copies():
+    """The default (turbo, also by name) chooses on ~700-vertex copies; --accurate and --turbo
+    together are refused."""
     src, tgt = _example_paths()
-    r = runner.invoke(app, ["match", str(src), str(tgt), "--turbo", "--json"])
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--json"])
     assert r.exit_code == 0, r.output
     res = json.loads(r.stdout)
+    assert res["pipeline"] == "turbo"
+    named = json.loads(runner.invoke(app, ["match", str(src), str(tgt), "--turbo", "--json"]).stdout)
+    assert named["hypothesis"] == res["hypothesis"] and named["landmark_pairs"] == res["landmark_pairs"]
+    r2 = runner.invoke(app, ["match", str(src), str(tgt), "--accurate", "--turbo"])
+    assert r2.exit_code == 2 and "choose one" in r2.stderr and "Traceback" not in r2.output
     assert all(500 < n < 1000 for n in res["resolution"])
     # this pair's forward map scores below turbo's reverse_below: no reverse run
     assert res["reverse"]["skipped"] and "reverse" not in res["timings"]
@@ -366,3 +385,4 @@ def test_demo_writes_everything(tmp_path):
         assert f in names
     summary = json.loads((out / "summary.json").read_text())
     assert summary["mean_error_x100"] < 3.0 and summary["flipped"] is False
+    assert summary["pipeline"] == "turbo"  # the command line's default

@@ -126,14 +126,15 @@ def _note_large(source, target):
 
 
 def _note_not_decimated(shapes, config, quiet: bool):
-    """With ``--coarse``: say which mesh large enough to be decimated could not be (it was used whole)."""
+    """Where the map is chosen on decimated copies: say which mesh large enough to be decimated could
+    not be (it was used whole)."""
     from .pipeline import decimated_copy, wants_coarse_copy
 
     if quiet:
         return
     for shape in shapes:
         if wants_coarse_copy(shape, config) and decimated_copy(shape, config) is shape:
-            typer.echo(f"ilc: note: {shape.name}: the decimation failed; --coarse used the full mesh "
+            typer.echo(f"ilc: note: {shape.name}: the decimation failed; the map was chosen on the full mesh "
                        f"({shape.n_vertices} vertices)", err=True)
 
 
@@ -211,21 +212,25 @@ def landmarks(
 
 
 def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = False, one_way: bool = False,
-                 coarse: bool = False, turbo: bool = False):
+                 coarse: bool = False, turbo: bool = False, accurate: bool = False):
     """The :class:`ilc.pipeline.PipelineConfig` of ``ilc match`` with these options.
 
-    ``--fast`` is :data:`ilc.pipeline.FAST`, ``--coarse`` sets ``coarse_vertices`` to
-    :data:`ilc.pipeline.COARSE_VERTICES`; both together are :data:`ilc.pipeline.COARSE_FAST`
-    (smaller copies, and the reverse check kept: cheap on the copies, and without it bodies come
-    out turned round there); ``--one-way`` turns the reverse check off in every case.
-    ``--turbo`` is :data:`ilc.pipeline.TURBO` whatever ``--fast`` and ``--coarse`` say.
+    Without options: :data:`ilc.pipeline.TURBO`, the most accurate setting that is at least 5x
+    faster than pyFM's full-resolution ZoomOut (issue 3's rule for the command's default).
+    ``--accurate`` is the library's default ``PipelineConfig()``, every choice at full
+    resolution (more accurate, slower than pyFM); ``--fast`` and ``--coarse`` are variants of it
+    and imply it: ``--fast`` is :data:`ilc.pipeline.FAST`, ``--coarse`` sets ``coarse_vertices``
+    to :data:`ilc.pipeline.COARSE_VERTICES`, both together :data:`ilc.pipeline.COARSE_FAST`.
+    ``--turbo`` names the default and wins over ``--fast`` and ``--coarse``. ``--one-way``
+    turns the reverse check off and ``--no-repair`` the symmetric swaps and the repair round,
+    in every case.
     """
     from .pipeline import COARSE_FAST, COARSE_VERTICES, FAST, TURBO, PipelineConfig
 
     config = PipelineConfig() if energy == "auto" else PipelineConfig(energy_form=energy, product_gate=None)
     if no_repair:
         config.relocate_swaps, config.repair_rounds = False, 0
-    if turbo:
+    if turbo or not (accurate or fast or coarse):
         config = replace(config, **TURBO)
     elif fast:
         config = replace(config, **(COARSE_FAST if coarse else FAST))
@@ -234,6 +239,18 @@ def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = 
     if one_way:
         config.reverse_check = False
     return config
+
+
+def pipeline_name(*, fast: bool = False, coarse: bool = False, turbo: bool = False, accurate: bool = False) -> str:
+    """Which setting :func:`match_config` picks: "turbo", "accurate", "fast", "coarse" or "coarse-fast"."""
+    if turbo or not (accurate or fast or coarse):
+        return "turbo"
+    return {(True, True): "coarse-fast", (True, False): "fast", (False, True): "coarse"}.get((fast, coarse), "accurate")
+
+
+def _check_pipeline_options(accurate: bool, turbo: bool):
+    if accurate and turbo:
+        _fail("--accurate and --turbo are two different pipelines: choose one")
 
 
 @app.command()
@@ -254,28 +271,32 @@ def match(
     no_repair: bool = typer.Option(
         False, "--no-repair", help="Skip the symmetric-swap hypotheses and the repair round: faster, more limb swaps left."
     ),
+    accurate: bool = typer.Option(
+        False, "--accurate", help="Every choice at full resolution (the library's default PipelineConfig()): "
+        "the most accurate setting (full lists FAUST_r 1.76 / TOSCA_r 2.49 against the default's 2.23 / 3.22), "
+        "about 7-14 s on a 5k pair, slower than pyFM (0.7x its speed).",
+    ),
     fast: bool = typer.Option(
-        False, "--fast", help="No polish, no reverse check, sampled refinement iterations, duplicate contenders "
-        "refined once: about a third of the default's time, less accurate. With --coarse: the same on copies "
-        "decimated to ~1000 vertices, with the reverse check kept where the forward map scores above 0.75 "
-        "(~2.5-2.9x pyFM's speed; FAUST_r 1.74 / TOSCA_r 3.30).",
+        False, "--fast", help="--accurate without the polish and the reverse check, with sampled refinement "
+        "iterations and duplicate contenders refined once: about a third of its time, less accurate. With "
+        "--coarse: the same on copies decimated to ~1000 vertices, with the reverse check kept where the "
+        "forward map scores above 0.75 (~2.5-2.9x pyFM's speed; FAUST_r 1.74 / TOSCA_r 3.30).",
     ),
     one_way: bool = typer.Option(
         False, "--one-way", help="Skip the reverse check (the pipeline run target -> source too, its map kept "
-        "where it scores clearly lower; by default only where the forward map scores above 0.45): up to half "
-        "the time, less accurate on hard pairs.",
+        "where it scores clearly lower; only where the forward map scores high or its choice was close, "
+        "with --accurate where it scores above 0.45): faster, less accurate on hard pairs.",
     ),
     coarse: bool = typer.Option(
-        False, "--coarse", help="Choose the map on copies decimated to ~1500 vertices, then refine it on the "
-        "full meshes (ZoomOut methods): 1.4-2.7x faster than the default, less accurate on the benchmarks "
-        "(FAUST_r 1.93 / TOSCA_r 3.25 against the default's 1.76 / 2.49).",
+        False, "--coarse", help="--accurate with every choice made on copies decimated to ~1500 vertices, the "
+        "map then refined on the full meshes (ZoomOut methods): 1.4-2.7x faster than --accurate, less "
+        "accurate on the benchmarks (FAUST_r 1.93 / TOSCA_r 3.25 against 1.76 / 2.49).",
     ),
     turbo: bool = typer.Option(
-        False, "--turbo", help="The fastest setting: --coarse --fast on copies of ~700 vertices that carry the "
-        "full meshes' eigenpairs, without the repair round, the reverse check only where the map scores high "
-        "or the choice was close: ~5x pyFM's speed (median of ten pairs: FAUST_r 5.7x, TOSCA_r 5.2x), less "
-        "accurate than the default (full lists FAUST_r 2.23 / TOSCA_r 3.22 against 1.76 / 2.49; pyFM 6.62 / "
-        "5.21 on every third pair).",
+        False, "--turbo", help="The default, named (wins over --fast and --coarse): copies of ~700 vertices that "
+        "carry the full meshes' eigenpairs, no repair round, the reverse check only where the map scores "
+        "high or the choice was close: ~5x pyFM's speed (median of ten pairs: FAUST_r 5.7x, TOSCA_r 5.2x), "
+        "full lists FAUST_r 2.23 / TOSCA_r 3.22 (pyFM 6.62 / 5.21 on every third pair).",
     ),
     energy: str = typer.Option(
         "auto", "--energy",
@@ -283,13 +304,17 @@ def match(
         "sum (everywhere; best on humans) or product (everywhere; better on animals).",
     ),
 ):
-    """Dense point-to-point map from SOURCE to TARGET."""
+    """Dense point-to-point map from SOURCE to TARGET.
+
+    By default the turbo setting (the map chosen on small copies, ~5x pyFM's speed on 5k-vertex pairs); --accurate makes every choice at full resolution (more accurate, slower).
+    """
     with _errors():
         from .io import dumps_json, read_indices, write_indices
         from .pipeline import ENERGY_KEYS, METHODS, REVERSIBLE, correspond
 
         if method not in METHODS:
             _fail(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
+        _check_pipeline_options(accurate, turbo)
         if output is not None and output.exists() and output.is_dir():
             _fail(f"output is a directory: {output}")
         prog = Progress(["reading", "map"], enabled=not (quiet or json_out))
@@ -305,12 +330,14 @@ def match(
                 _fail(f"{lm}: expected two integers per line (source vertex, target vertex)")
             # file indices -> indices of the kept meshes
             lm = _to_internal_pairs(pairs, source, target, lm)
-        if not (coarse or turbo or quiet or json_out) and method in REVERSIBLE:  # the methods --coarse helps
+        full_resolution = (accurate or fast) and not (coarse or turbo)
+        if full_resolution and not (quiet or json_out) and method in REVERSIBLE:  # the methods --coarse helps
             _note_large(source, target)
         prog.stage("landmarks, verification, refinement")
         if energy not in ("auto", "sum", "product"):
             _fail(f"unknown energy '{energy}' (choose from auto, sum, product)")
-        config = match_config(energy, no_repair=no_repair, fast=fast, one_way=one_way, coarse=coarse, turbo=turbo)
+        config = match_config(energy, no_repair=no_repair, fast=fast, one_way=one_way, coarse=coarse, turbo=turbo,
+                              accurate=accurate)
         corr = correspond(source, target, method=method, landmarks=lm, seed=seed, config=config)
         prog.close()
         point_map = target.input_index[corr.point_map]
@@ -328,6 +355,7 @@ def match(
                         "source": str(source_path),
                         "target": str(target_path),
                         "method": method,
+                        "pipeline": pipeline_name(fast=fast, coarse=coarse, turbo=turbo, accurate=accurate),
                         "landmark_pairs": pairs_out,
                         "pair_confidence": corr.pair_confidence,
                         "confidence": corr.confidence,
@@ -359,7 +387,8 @@ def match(
         if quiet:
             return
         typer.echo(
-            f"{source.name} -> {target.name}: {method}, hypothesis '{corr.hypothesis}'"
+            f"{source.name} -> {target.name}: {method} "
+            f"({pipeline_name(fast=fast, coarse=coarse, turbo=turbo, accurate=accurate)}), hypothesis '{corr.hypothesis}'"
             + (f" repaired ({', '.join(corr.repairs)})" if corr.repairs else "") + " "
             f"(distortion {corr.energy['distortion']:.3f}, flipped {corr.energy['flipped']:.2f}, "
             f"uncovered {corr.energy['uncovered']:.2f}), "
@@ -424,6 +453,7 @@ def _full_map(point_map, source):
 def demo(
     out: Path = typer.Option(Path("ilc-demo"), "--out", help="Folder for the results."),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="Print only where the results are."),
+    accurate: bool = typer.Option(False, "--accurate", help="The full-resolution pipeline (as ilc match --accurate)."),
 ):
     """Run ilc on the two FAUST_r shapes shipped with it and write pictures, a page and the error."""
     with _errors():
@@ -457,7 +487,7 @@ def demo(
             wrote(out / f"{name}.landmarks.txt")
         t_lm = time.perf_counter() - t0
         prog.stage("matching, verification, dense map")
-        corr = correspond(shapes[a], shapes[b])
+        corr = correspond(shapes[a], shapes[b], config=match_config(accurate=accurate))
         write_indices(out / "map.txt", corr.point_map)
         wrote(out / "map.txt")
         prog.stage("pictures")
@@ -487,6 +517,7 @@ def demo(
             hypothesis=corr.hypothesis,
             mean_error_x100=100 * float(errors.mean()),
             flipped=flipped,
+            pipeline="accurate" if accurate else "turbo",
             seconds={"landmarks": t_lm, **corr.timings},
         )
         write_text_atomic(out / "summary.json", dumps_json(summary) + "\n")
