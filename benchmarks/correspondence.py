@@ -70,8 +70,8 @@ def run_pyfm(mesh_target, mesh_source, landmarks=None):
 
 def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES, overrides=None, refines=REFINES):
     from ilc.evaluation import GroundTruthDistances, is_flipped, landmark_pair_correct, map_error
-    from ilc.pipeline import (REVERSIBLE, PipelineConfig, _fine_map, coarse_copy, lift_map, refine_map, reverse_check,
-                              reverse_skipped, select_hypothesis)
+    from ilc.pipeline import (REVERSIBLE, PipelineConfig, _fine_map, _snap, coarse_copy, lift_map, refine_map,
+                              reverse_check, reverse_skipped, select_hypothesis)
 
     sa, sb = col.shape(a), col.shape(b)
     vts_a, vts_b = col.correspondence(a), col.correspondence(b)
@@ -111,15 +111,16 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
             extra["resolution"] = [ca.n_vertices, cb.n_vertices]
         if mode == "auto":
             # the cheap maps of the hypotheses, carried to the full meshes by nearest vertices
-            errs = [100 * map_error(lift_map(sa, sb, sa_run, sb_run, m), vts_a, gt) for m in sel.maps]
+            errs = [100 * map_error(lift_map(sa, sb, sa_run, sb_run, m, cfg.facing_neighbors), vts_a, gt)
+                    for m in sel.maps]
             extra["hypothesis_errors"] = errs
             extra["hypothesis_energies"] = [h["energy"] for h in sel.hypotheses]
             extra["hypothesis_names"] = [h["name"] for h in sel.hypotheses]
             extra["picked_best"] = bool(np.argmin(extra["hypothesis_energies"]) == np.argmin(errs))
             hyp_pairs = [np.asarray(h["pairs"]) for h in sel.hypotheses if h["pairs"] is not None]
             if multires:  # vertices of the decimated copies -> the nearest full-mesh vertices
-                hyp_pairs = [np.stack([sa.nearest_vertex(ca.vertices[p[:, 0]]), sb.nearest_vertex(cb.vertices[p[:, 1]])],
-                                      axis=1) for p in hyp_pairs]
+                hyp_pairs = [np.stack([_snap(sa, ca, p[:, 0], cfg), _snap(sb, cb, p[:, 1], cfg)], axis=1)
+                             for p in hyp_pairs]
             if len(hyp_pairs):  # the matcher's own best assignment
                 ok05 = landmark_pair_correct(sa, sb, hyp_pairs[0], vts_a, vts_b, 0.05)
                 ok10 = landmark_pair_correct(sa, sb, hyp_pairs[0], vts_a, vts_b, 0.1)
@@ -150,7 +151,7 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
                 corr = reverse_check(sa_run, sb_run, sel, corr, refine, 0, cfg, reverse_selection=sel_r)
             final_map = fine(corr.point_map, refine)
             if multires and len(corr.landmark_pairs):
-                src = sa.nearest_vertex(ca.vertices[corr.landmark_pairs[:, 0]])
+                src = _snap(sa, ca, corr.landmark_pairs[:, 0], cfg)
                 corr = replace(corr, landmark_pairs=np.stack([src, final_map[src]], axis=1))
             dt = t_sel + t_rsel + time.perf_counter() - t1
             ex = dict(extra)

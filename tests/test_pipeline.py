@@ -91,7 +91,7 @@ def test_coarse_option_chooses_on_decimated_copies_and_refines_on_the_full_meshe
     assert _map_error(col, corr.point_map, d) < _map_error(col, auto.point_map, d) + 0.2
     # the fine ZoomOut's bases are the two-grid ones, kept apart from the exact (cached) basis,
     # and span what ARPACK's do
-    two_grid = a.__dict__["_memo"]["two_grid_eigenbasis"][(150, ns, 2, False)]
+    two_grid = a.__dict__["_memo"]["two_grid_eigenbasis"][(150, ns, 2, False, False)]
     _, exact = a.eigenbasis(150)
     mass = a.laplacian[1].diagonal()
     assert two_grid.shape == exact.shape and not np.allclose(np.abs(two_grid), np.abs(exact), atol=1e-6)
@@ -122,7 +122,7 @@ def test_turbo_chooses_on_small_copies_and_stays_accurate(example, auto, tmp_pat
     # the fine bases: one step from the copies' eigenvectors, kept under their own key, and the
     # copies the choice was made on carry them (copy_spectrum="fine")
     # (their start block, the plain copy's eigenvectors, solved in float32 and not kept on it)
-    assert (100, ns, 1, True) in a.__dict__["_memo"]["two_grid_eigenbasis"]
+    assert (100, ns, 1, True, False) in a.__dict__["_memo"]["two_grid_eigenbasis"]
     assert decimated_copy(a, PipelineConfig(**TURBO)).__dict__.get("_eigenbasis") is None
     carried = list(a.__dict__["_memo"]["coarse_copy_fine_spectrum"].values())
     assert len(carried) == 1 and carried[0].eigenbasis_given and carried[0].n_vertices == ns
@@ -195,6 +195,27 @@ def test_copy_spectrum_fine_gives_the_copy_the_full_meshes_eigenpairs(example):
     M = a.laplacian[1].diagonal()
     assert V60.shape == (a.n_vertices, 60)
     assert np.sort(np.linalg.svd(V[:, :40].T @ (M[:, None] * V60), compute_uv=False))[3] > 0.99
+
+
+def test_carried_eigenvectors_stay_smooth_where_parts_touch(tosca):
+    """The crouching victoria21 (knees against the chest, hands on the legs): the full mesh's
+    eigenvectors carried to its ~700-vertex copy by plain nearest neighbours mix the touching
+    parts (Rayleigh quotients on the copy up to ~20x the eigenvalues among the first 30); with
+    facing neighbours (``facing_neighbors=True``, an option) they stay near them."""
+    from ilc.pipeline import TURBO, coarse_copy
+
+    shape = tosca.shape("victoria21")
+
+    def deviation(facing):
+        copy = coarse_copy(shape, PipelineConfig(**{**TURBO, "facing_neighbors": facing}))
+        evals, V = copy.eigenbasis(31)
+        L, _ = copy.laplacian
+        r = np.einsum("ij,ij->j", V, L @ V)[1:] / evals[1:]  # V is mass-orthonormal on the copy
+        return np.median(np.abs(r - 1)), np.max(np.abs(r - 1))
+
+    plain, facing = deviation(False), deviation(True)
+    assert plain[0] > 0.25 and plain[1] > 5
+    assert facing[0] < 0.15 and facing[1] < 3
 
 
 def test_returned_landmark_pairs_are_right(example, auto):

@@ -184,6 +184,39 @@ def test_interpolation_matrix_rows_are_weights_and_points_keep_their_values():
     np.testing.assert_allclose(P[:5] @ f, f[:5], atol=1e-9)  # a query on a point takes its value
 
 
+def test_facing_neighbors_do_not_mix_touching_sheets():
+    """Two sheets 0.3 apart facing each other (a hand on a thigh), points 1 apart within each: a
+    query on the lower sheet, offset within it, is nearer in 3D to upper-sheet points. Plain
+    interpolation mixes the sheets' values; with normals it keeps to its own sheet."""
+    from ilc.spectral.basis import facing_neighbors, interpolation_matrix
+
+    g = np.stack(np.meshgrid(np.arange(6.0), np.arange(6.0)), -1).reshape(-1, 2)
+    lower, upper = np.c_[g, np.zeros(len(g))], np.c_[g, np.full(len(g), 0.3)]
+    pts = np.vstack([lower, upper])
+    normals = np.vstack([np.tile([0, 0, 1.0], (len(g), 1)), np.tile([0, 0, -1.0], (len(g), 1))])
+    f = np.r_[np.zeros(len(g)), np.ones(len(g))]  # 0 on the lower sheet, 1 on the upper
+    queries = np.array([[2.5, 2.5, 0.2], [1.5, 3.5, 0.25]])
+    q_normals = np.tile([0, 0, 1.0], (2, 1))
+    plain = interpolation_matrix(pts, queries) @ f
+    facing = interpolation_matrix(pts, queries, point_normals=normals, query_normals=q_normals) @ f
+    assert np.all(plain > 0.5) and np.allclose(facing, 0.0)
+    dist, idx = facing_neighbors(pts, queries, 4, normals, q_normals)
+    assert np.all(idx < len(g)) and np.all(np.diff(dist, axis=1) >= 0)
+    # no candidate faces the query's way: the nearest point, the other slots empty
+    dist, idx = facing_neighbors(pts, queries[:1], 3, normals, np.array([[1.0, 0, 0]]))
+    assert np.isfinite(dist[0, 0]) and np.all(np.isinf(dist[0, 1:])) and np.all(idx[0] == idx[0, 0])
+    P = interpolation_matrix(pts, queries[:1], 3, point_normals=normals, query_normals=np.array([[1.0, 0, 0]]))
+    np.testing.assert_allclose(P.sum(), 1.0)
+
+
+def test_nearest_vertex_with_normals_keeps_to_the_facing_side():
+    shape = Shape(*icosphere(3), name="ico3")
+    pts = shape.vertices[::7] * 1.01
+    np.testing.assert_array_equal(shape.nearest_vertex(pts, shape.vertex_normals[::7]), shape.nearest_vertex(pts))
+    # a point just inside a thin spot, said to face inward: no vertex faces that way, the nearest one
+    assert shape.nearest_vertex(pts[:1], -shape.vertex_normals[:1])[0] == shape.nearest_vertex(pts[:1])[0]
+
+
 def test_small_eigenproblems_are_solved_densely_with_arpacks_answer(monkeypatch):
     """Where ``n <= DENSE_FACTOR * k`` LAPACK solves the eigenproblem: the eigenvalues and the span
     of the complete multiplets (l <= 5: 36 functions on a sphere) are ARPACK's, M-orthonormal."""

@@ -365,6 +365,20 @@ class PipelineConfig:
     speed against 5.2x / 5.3x with the copies' own eigenpairs, in the same run). The copy's own
     eigenvectors are then only the fine bases' start block: solved in float32 and not kept
     (:func:`_fine_eigenbasis`).
+    ``facing_neighbors``: wherever values pass between a mesh and its decimated copy (the full
+    meshes' eigenvectors carried to the copies, the copies' eigenvectors that start the full
+    meshes' bases, and the maps carried to the full meshes, :func:`lift_map`), a vertex takes
+    them only from neighbours whose normals face its way
+    (:func:`ilc.spectral.basis.facing_neighbors`), so that parts that touch (a hand on a thigh,
+    a crouching figure's knees against its chest) do not exchange values. On the crouching
+    TOSCA_r victoria21 the carried eigenvectors' Rayleigh quotients on its ~700-vertex copy were
+    up to 21x their eigenvalues among the first 30 with the plain nearest neighbours (median
+    deviation 42 %), 1.2x (6 %) with facing ones. Off (the default): on the full lists with
+    :data:`TURBO` (``--set facing_neighbors=true``, ``benchmarks/results/*.turbo_facing.jsonl``
+    against ``*.turbo_close.jsonl``) the maps that stayed right got a little better (mean change
+    -0.01 / -0.03), but the choices moved both ways: FAUST_r 2.23 -> 2.42 (two bodies turned
+    round, one turned back), TOSCA_r 3.22 -> 3.41 (18 maps better by > 0.5, 21 worse; dogs 4.19
+    -> 2.82, victorias 4.48 -> 5.02). TURBO's thresholds were chosen on the plain neighbours' records.
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -453,6 +467,7 @@ class PipelineConfig:
     fine_basis: str = "two_grid"
     fine_steps: int = 2
     copy_spectrum: str = "own"
+    facing_neighbors: bool = False
 
 
 #: ``coarse_vertices`` of ``ilc match --coarse`` (the benchmarked size of the decimated copies)
@@ -1559,7 +1574,8 @@ def coarse_copy(shape: Shape, config: PipelineConfig | None = None) -> Shape:
     if cfg.copy_spectrum != "fine" or copy is shape:
         return copy
     k = min(cfg.k_polish or cfg.k_final, shape.n_vertices - 1, copy.n_vertices - 1)
-    return shape.memo("coarse_copy_fine_spectrum", (cfg.coarse_vertices, k, cfg.fine_basis, cfg.fine_steps),
+    return shape.memo("coarse_copy_fine_spectrum",
+                      (cfg.coarse_vertices, k, cfg.fine_basis, cfg.fine_steps, cfg.facing_neighbors),
                       lambda: _with_fine_spectrum(shape, copy, k, cfg))
 
 
@@ -1582,7 +1598,7 @@ def _with_fine_spectrum(shape: Shape, copy: Shape, k: int, cfg: PipelineConfig) 
     order = np.argsort(evals, kind="stable")
     evals, evecs = evals[order], evecs[:, order]
     evals[0] = max(evals[0], 0.0)
-    carried = interpolation_matrix(shape.vertices, copy.vertices) @ evecs
+    carried = interpolation_matrix(shape.vertices, copy.vertices, **_normals(shape, copy, cfg)) @ evecs
     mass = np.asarray(copy.laplacian[1].diagonal()).ravel()
     gram = carried.T @ (mass[:, None] * carried)
     factor = np.linalg.cholesky(0.5 * (gram + gram.T))
@@ -1590,19 +1606,42 @@ def _with_fine_spectrum(shape: Shape, copy: Shape, k: int, cfg: PipelineConfig) 
     return copy.with_eigenbasis(evals, carried, name=f"{copy.name}, {shape.name}'s spectrum")
 
 
-def lift_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map) -> np.ndarray:
+def _normals(known: Shape, wanted: Shape, cfg: PipelineConfig) -> dict:
+    """The normals keywords of :func:`ilc.spectral.basis.interpolation_matrix` from ``known``'s
+    vertices to ``wanted``'s: both vertex normals with ``facing_neighbors``, else none."""
+    if not cfg.facing_neighbors:
+        return {}
+    return {"point_normals": known.vertex_normals, "query_normals": wanted.vertex_normals}
+
+
+def _snap(to: Shape, mesh: Shape, vertices, cfg: PipelineConfig) -> np.ndarray:
+    """The vertices of ``to`` nearest to these ``vertices`` of ``mesh`` (facing their way with
+    ``facing_neighbors``): landmarks moved between a mesh and its decimated copy."""
+    v = np.asarray(vertices, dtype=np.int64)
+    return to.nearest_vertex(mesh.vertices[v], mesh.vertex_normals[v] if cfg.facing_neighbors else None)
+
+
+def lift_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map,
+             facing: bool = False) -> np.ndarray:
     """A map between decimated copies as a map between the full meshes, by nearest vertices (3D).
 
     Each source vertex takes the image of its nearest ``coarse_source`` vertex, snapped to the
-    nearest ``target`` vertex. A copy that is the shape itself is passed through.
+    nearest ``target`` vertex; with ``facing`` (``PipelineConfig.facing_neighbors``), the nearest
+    vertex that faces the same way each time (:meth:`Shape.nearest_vertex` with normals). A copy
+    that is the shape itself is passed through.
 
     Returns
     -------
     (n_source,) int64
     """
-    near = coarse_source.nearest_vertex(source.vertices) if coarse_source is not source else np.arange(source.n_vertices)
+    if coarse_source is source:
+        near = np.arange(source.n_vertices)
+    else:
+        near = coarse_source.nearest_vertex(source.vertices, source.vertex_normals if facing else None)
     image = np.asarray(coarse_map, dtype=np.int64)[near]
-    return target.nearest_vertex(coarse_target.vertices[image]) if coarse_target is not target else image
+    if coarse_target is target:
+        return image
+    return target.nearest_vertex(coarse_target.vertices[image], coarse_target.vertex_normals[image] if facing else None)
 
 
 FINE_BASES = ("two_grid", "arpack")
@@ -1662,7 +1701,7 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
             coarse_evals, coarse_evecs = laplacian_eigenbasis(*coarse.laplacian, m, precision="single")
         else:
             coarse_evals, coarse_evecs = coarse.eigenbasis(m)
-        start = interpolation_matrix(coarse.vertices, shape.vertices) @ coarse_evecs
+        start = interpolation_matrix(coarse.vertices, shape.vertices, **_normals(coarse, shape, cfg)) @ coarse_evecs
         # fine_steps=1: that one step, kept whatever its residual (~0.25 on FAUST_r shapes, so not
         # computed), its shift the copy's first eigenvalue (no Rayleigh-Ritz of the start needed)
         one = cfg.fine_steps == 1
@@ -1674,7 +1713,8 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
             return shape.eigenbasis(k)[1]
         return evecs if one or residual <= TWO_GRID_TOLERANCE else shape.eigenbasis(k)[1]
 
-    return shape.memo("two_grid_eigenbasis", (k, coarse.n_vertices, cfg.fine_steps, single), solve, max_entries=4)
+    return shape.memo("two_grid_eigenbasis", (k, coarse.n_vertices, cfg.fine_steps, single, cfg.facing_neighbors),
+                      solve, max_entries=4)
 
 
 def _fine_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map,
@@ -1693,7 +1733,7 @@ def _fine_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target:
     """
     from .spectral.convert import fmap_from_pointmap
 
-    p2p = lift_map(source, target, coarse_source, coarse_target, coarse_map)
+    p2p = lift_map(source, target, coarse_source, coarse_target, coarse_map, cfg.facing_neighbors)
     k = _fine_k(source, target, cfg)
     k0 = min(cfg.fine_k0, k)
     es = _fine_eigenbasis(source, coarse_source, k, cfg)
@@ -1772,14 +1812,13 @@ def correspond(
             given = landmarks
             if not isinstance(landmarks, str):  # the user's pairs, moved to the nearest coarse vertices
                 pairs = _given_pairs(source, target, landmarks)
-                given = np.stack([cs.nearest_vertex(source.vertices[pairs[:, 0]]),
-                                  ct.nearest_vertex(target.vertices[pairs[:, 1]])], axis=1)
+                given = np.stack([_snap(cs, source, pairs[:, 0], cfg), _snap(ct, target, pairs[:, 1], cfg)], axis=1)
             corr = _correspond(cs, ct, method, given, seed, cfg, timer)
             with timer("fine"):
                 C, point_map = _fine_map(source, target, cs, ct, corr.point_map, method, seed, cfg)
                 point_map = np.asarray(point_map, dtype=np.int64)
                 if len(corr.landmark_pairs):
-                    src = source.nearest_vertex(cs.vertices[corr.landmark_pairs[:, 0]])
+                    src = _snap(source, cs, corr.landmark_pairs[:, 0], cfg)
                     lp = np.stack([src, point_map[src]], axis=1)
                 else:
                     lp = np.zeros((0, 2), np.int64)

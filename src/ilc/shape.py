@@ -440,6 +440,16 @@ class Shape:
             raise InvalidArgumentError(f"{what} {v} is out of range 0..{self.n_vertices - 1}")
         return iv
 
-    def nearest_vertex(self, points: np.ndarray) -> np.ndarray:
-        """Index of the vertex closest (in 3D) to each point, shape (k,)."""
-        return np.asarray(self.kdtree.query(np.atleast_2d(points))[1], dtype=np.int64)
+    def nearest_vertex(self, points: np.ndarray, normals: np.ndarray | None = None) -> np.ndarray:
+        """Index of the vertex closest (in 3D) to each point, shape (k,).
+
+        With ``normals`` ((k, 3), the points' unit normals), the closest vertex that faces the
+        same way (:func:`ilc.spectral.basis.facing_neighbors`): a point on a hand resting on a
+        thigh snaps to the hand.
+        """
+        if normals is None:
+            return np.asarray(self.kdtree.query(np.atleast_2d(points))[1], dtype=np.int64)
+        from .spectral.basis import facing_neighbors
+
+        pts = np.atleast_2d(points)
+        return facing_neighbors(self.vertices, pts, 1, self.vertex_normals, np.atleast_2d(normals), tree=self.kdtree)[1][:, 0]

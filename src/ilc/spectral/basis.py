@@ -88,7 +88,65 @@ def eigenvalues_below(L: sp.spmatrix, M: sp.spmatrix, s: float) -> int:
     return int(np.count_nonzero(lu.U.diagonal() < 0))
 
 
-def interpolation_matrix(points: np.ndarray, queries: np.ndarray, n_neighbors: int = 4) -> sp.csr_matrix:
+#: :func:`facing_neighbors`: a neighbour counts only where its normal and the query's make a
+#: cosine above this, and it is looked for among this many nearest points
+FACING_MIN_DOT = 0.5
+FACING_CANDIDATES = 16
+
+
+def facing_neighbors(points: np.ndarray, queries: np.ndarray, k: int, point_normals: np.ndarray | None = None,
+                     query_normals: np.ndarray | None = None, *, tree=None,
+                     min_dot: float = FACING_MIN_DOT, candidates: int = FACING_CANDIDATES):
+    """The ``k`` nearest ``points`` (3D) of each query, only those that face the same way.
+
+    Two parts of a surface that touch or nearly touch (a hand on a thigh, a crouching figure's
+    knees against its chest) face opposite ways, and a plain nearest-point search mixes them: on
+    the crouching TOSCA_r victoria21, the full mesh's eigenvectors carried to its 700-vertex copy
+    that way had Rayleigh quotients on the copy up to 21x their eigenvalues among the first 30
+    (median deviation 42 %); keeping only neighbours whose normal makes a cosine above
+    ``min_dot`` with the query's, 1.2x at most (6 %). With normals, each query takes the
+    ``k`` nearest facing points among its ``candidates`` nearest, and its nearest point where
+    none faces its way.
+
+    Parameters
+    ----------
+    points : (n, 3) array
+    queries : (q, 3) array
+    k : int
+    point_normals, query_normals : (n, 3), (q, 3) unit normals, optional
+        Without them, the plain ``k`` nearest points.
+    tree : scipy.spatial.cKDTree over ``points``, optional
+
+    Returns
+    -------
+    dist, idx : (q, k) float64, int64
+        Distances and indices of the neighbours, nearest first; where fewer than ``k`` face the
+        query's way, the missing ones have ``dist = inf`` (and ``idx`` of the nearest point).
+    """
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(points, dtype=np.float64)
+    qs = np.asarray(queries, dtype=np.float64)
+    tree = tree if tree is not None else cKDTree(pts)
+    k = int(min(max(1, k), len(pts)))
+    if point_normals is None or query_normals is None:
+        dist, idx = tree.query(qs, k=k)
+        return dist.reshape(len(qs), k), np.asarray(idx, dtype=np.int64).reshape(len(qs), k)
+    c = int(min(max(k, candidates), len(pts)))
+    dist, idx = tree.query(qs, k=c)
+    dist, idx = dist.reshape(len(qs), c), np.asarray(idx, dtype=np.int64).reshape(len(qs), c)
+    facing = np.einsum("qcd,qd->qc", np.asarray(point_normals)[idx], np.asarray(query_normals)) > min_dot
+    facing[~facing.any(axis=1), 0] = True  # nothing faces this way: the nearest point
+    order = np.argsort(~facing, axis=1, kind="stable")[:, :k]  # facing ones first, nearest first
+    rows = np.arange(len(qs))[:, None]
+    d, i = dist[rows, order], idx[rows, order]
+    d[~facing[rows, order]] = np.inf
+    return d, np.where(np.isfinite(d), i, idx[:, :1])
+
+
+def interpolation_matrix(points: np.ndarray, queries: np.ndarray, n_neighbors: int = 4, *,
+                         point_normals: np.ndarray | None = None,
+                         query_normals: np.ndarray | None = None) -> sp.csr_matrix:
     """Inverse-square-distance weights of the ``n_neighbors`` nearest ``points`` of each query.
 
     Parameters
@@ -98,23 +156,24 @@ def interpolation_matrix(points: np.ndarray, queries: np.ndarray, n_neighbors: i
     queries : (q, 3) array
         Where they are wanted (e.g. the vertices of the full mesh).
     n_neighbors : int
+    point_normals, query_normals : (n, 3), (q, 3) unit normals, optional
+        With both, only neighbours facing the query's way (:func:`facing_neighbors`): values
+        are not carried between touching parts of a surface.
 
     Returns
     -------
     (q, n) sparse CSR, rows summing to 1: ``P @ f`` interpolates ``f`` given at ``points``.
     A query on a point takes that point's value.
     """
-    from scipy.spatial import cKDTree
-
-    pts = np.asarray(points, dtype=np.float64)
-    kn = int(min(max(1, n_neighbors), len(pts)))
-    dist, idx = cKDTree(pts).query(np.asarray(queries, dtype=np.float64), k=kn)
-    dist, idx = dist.reshape(len(queries), kn), idx.reshape(len(queries), kn)
+    dist, idx = facing_neighbors(points, queries, n_neighbors, point_normals, query_normals)
+    kn = dist.shape[1]
+    finite = np.isfinite(dist)
     # a floor far below the spacing: a query on a point takes its value (weight ~1e18 x the others)
-    floor = 1e-9 * max(float(np.median(dist[:, -1])) if dist.size else 1.0, 1e-300)
-    w = 1.0 / np.maximum(dist, floor) ** 2
+    spacing = float(np.median(np.where(finite, dist, 0.0).max(axis=1))) if dist.size else 1.0
+    floor = 1e-9 * max(spacing, 1e-300)
+    w = np.where(finite, 1.0 / np.maximum(np.where(finite, dist, 1.0), floor) ** 2, 0.0)
     w /= w.sum(axis=1, keepdims=True)
-    return sp.csr_matrix((w.ravel(), idx.ravel(), np.arange(0, kn * len(w) + 1, kn)), shape=(len(w), len(pts)))
+    return sp.csr_matrix((w.ravel(), idx.ravel(), np.arange(0, kn * len(w) + 1, kn)), shape=(len(w), len(points)))
 
 
 def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int, steps: int = 2,
