@@ -230,7 +230,7 @@ def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = 
     config = PipelineConfig() if energy == "auto" else PipelineConfig(energy_form=energy, product_gate=None)
     if no_repair:
         config.relocate_swaps, config.repair_rounds = False, 0
-    if turbo or not (accurate or fast or coarse):
+    if pipeline_name(fast=fast, coarse=coarse, turbo=turbo, accurate=accurate) == "turbo":
         config = replace(config, **TURBO)
     elif fast:
         config = replace(config, **(COARSE_FAST if coarse else FAST))
@@ -257,7 +257,9 @@ def _check_pipeline_options(accurate: bool, turbo: bool):
 def match(
     source_path: Path = typer.Argument(..., metavar="SOURCE", help="Source mesh."),
     target_path: Path = typer.Argument(..., metavar="TARGET", help="Target mesh."),
-    method: str = typer.Option("zoomout", "--method", help="Refinement: zoomout, fast_zoomout, icp, fmap, hkm."),
+    method: str = typer.Option(
+        "zoomout", "--method", help="Refinement: zoomout, fast_zoomout, icp, fmap, hkm. icp, fmap and hkm run at "
+        "full resolution (with the default's other settings; add --accurate for the full pipeline's, as benchmarked)."),
     landmarks_opt: str = typer.Option(
         "auto", "--landmarks", help="auto (match + verify), none, rank, or a FILE of 'source target' index pairs."
     ),
