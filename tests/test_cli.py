@@ -313,6 +313,24 @@ def test_match_turbo_chooses_on_small_copies():
     assert "fine" in res["timings"] and len(res["landmark_pairs"]) >= 3
 
 
+def test_match_says_where_the_choice_was_a_close_call(monkeypatch):
+    """A close call (a rival map within 5 % sending > 20 % of the vertices elsewhere) gets a note
+    on stderr (with the hint to try --accurate unless that ran) and ``close_call`` in the JSON."""
+    import ilc.pipeline as pipeline
+
+    src, tgt = _example_paths()
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--json"])
+    assert r.exit_code == 0 and json.loads(r.stdout)["close_call"] in (True, False)
+    monkeypatch.setattr(pipeline, "close_rivals", lambda corr, *a, **k: [{"name": "x", "score": 1.0, "disagreement": 0.42}])
+    r = runner.invoke(app, ["match", str(src), str(tgt)])
+    assert r.exit_code == 0 and r.stderr.count("a close call") == 1
+    assert "42 %" in r.stderr and "--accurate makes the choice" in r.stderr
+    assert json.loads(runner.invoke(app, ["match", str(src), str(tgt), "--json"]).stdout)["close_call"] is True
+    assert "close call" not in runner.invoke(app, ["match", str(src), str(tgt), "--quiet"]).stderr
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--accurate", "--one-way"])
+    assert "a close call" in r.stderr and "--accurate makes" not in r.stderr
+
+
 def test_match_product_energy_and_bad_energy():
     from ilc.verify import ENERGY_EPS
     from ilc.pipeline import PRODUCT_WEIGHTS

@@ -1408,13 +1408,19 @@ def close_call(corr: Correspondence, margin: float = 0.05, share: float = 0.2) -
     ``|score|`` in the sum form) and sends more than ``share`` of the sampled vertices elsewhere
     (``disagreement``). On turbo's full-list maps (``benchmarks/correspondence.py --report``,
     ``*.report_turbo_fine.txt``) it flagged 24 of 284 TOSCA_r maps, 10 of the 37 with error > 5."""
+    return bool(close_rivals(corr, margin, share))
+
+
+def close_rivals(corr: Correspondence, margin: float = 0.05, share: float = 0.2) -> list[dict]:
+    """The ``alternatives`` of ``corr`` that make its choice a close call (:func:`close_call`)."""
     s = float(corr.score)
+    out = []
     for alt in corr.alternatives:
         rel = (alt["score"] / max(s, 1e-300) - 1 if corr.energy_form == "product"
                else (alt["score"] - s) / max(abs(s), 1e-12))
         if rel < margin and alt["disagreement"] > share:
-            return True
-    return False
+            out.append(alt)
+    return out
 
 
 def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Correspondence,
