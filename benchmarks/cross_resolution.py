@@ -1,4 +1,5 @@
-"""Dense maps across resolutions: the default pipeline with the target remeshed three ways.
+"""Dense maps across resolutions: the default pipeline (or ``--preset turbo``, ``ilc match``'s
+default) with the target remeshed three ways.
 
 For pairs spread over a collection, the source stays as it is and the target is
 - ``same``: as given (~5k vertices on FAUST_r / TOSCA_r);
@@ -9,7 +10,7 @@ Errors are geodesic on the remeshed target, / sqrt(its area), x100. Ground truth
 keeps the original vertices (same indices); on the decimated mesh each ground-truth vertex is
 replaced by the nearest decimated vertex (Euclidean), which adds about half an edge length.
 
-    OMP_NUM_THREADS=1 python benchmarks/cross_resolution.py [--collection FAUST_r] [--pairs 10]
+    OMP_NUM_THREADS=1 python benchmarks/cross_resolution.py [--collection FAUST_r] [--pairs 10] [--preset turbo]
 """
 
 from __future__ import annotations
@@ -29,20 +30,30 @@ def main():
     ap.add_argument("--collection", default="FAUST_r")
     ap.add_argument("--pairs", type=int, default=10)
     ap.add_argument("--decimate", type=int, default=2500)
+    ap.add_argument("--preset", default=None, choices=("turbo", "coarse_fast", "fast"),
+                    help="a setting of ilc.pipeline instead of the library's default (turbo: ilc match's default)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a PipelineConfig field on top (value as JSON), e.g. --set fine_steps=2")
     args = ap.parse_args()
 
     from scipy.spatial import cKDTree
 
     import ilc
+    import ilc.pipeline
     from ilc.datasets import open_collection
     from ilc.evaluation import GroundTruthDistances, map_error
     from ilc.meshops import decimate, subdivide
 
     col = open_collection(args.collection)
+    from correspondence import parse_overrides
+
+    preset = dict(getattr(ilc.pipeline, args.preset.upper())) if args.preset else {}
+    config = ilc.PipelineConfig(**{**preset, **parse_overrides(args.set)})
     pairs = col.pairs()[:: max(1, len(col.pairs()) // args.pairs)][: args.pairs]
     cache = tempfile.mkdtemp(prefix="ilc-xres-")  # ground-truth tables of the remeshed targets
     variants = ("same", "decimated", "half-fine")
-    print(f"{col.name}: target as given, decimated to ~{args.decimate} vertices, half subdivided; error x100")
+    print(f"{col.name}: target as given, decimated to ~{args.decimate} vertices, half subdivided; error x100; "
+          f"{args.preset or 'the default'} pipeline{' with ' + ', '.join(args.set) if args.set else ''}")
     print(f"{'pair':<28}" + "".join(f"{v:>12}" for v in variants) + f"{'vertices':>20}{'seconds':>20}")
     errs = {v: [] for v in variants}
     for a, b in pairs:
@@ -62,7 +73,7 @@ def main():
                 shape = ilc.Shape(sv, sf, name=f"{b}-half")
                 vts = vts_b  # subdivision keeps the original vertices first, in order
             t = time.perf_counter()
-            corr = ilc.correspond(src, shape)
+            corr = ilc.correspond(src, shape, config=config)
             secs.append(time.perf_counter() - t)
             gt = GroundTruthDistances(shape, vts, f"{col.name}-{b}-{v}", cache)
             e = 100 * map_error(corr.point_map, vts_a, gt)
