@@ -119,7 +119,8 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
             extra["picked_best"] = bool(np.argmin(extra["hypothesis_energies"]) == np.argmin(errs))
             hyp_pairs = [np.asarray(h["pairs"]) for h in sel.hypotheses if h["pairs"] is not None]
             if multires:  # vertices of the decimated copies -> the nearest full-mesh vertices
-                hyp_pairs = [np.stack([_snap(sa, ca, p[:, 0], cfg), _snap(sb, cb, p[:, 1], cfg)], axis=1)
+                facing = cfg.facing_neighbors
+                hyp_pairs = [np.stack([_snap(sa, ca, p[:, 0], facing), _snap(sb, cb, p[:, 1], facing)], axis=1)
                              for p in hyp_pairs]
             if len(hyp_pairs):  # the matcher's own best assignment
                 ok05 = landmark_pair_correct(sa, sb, hyp_pairs[0], vts_a, vts_b, 0.05)
@@ -151,7 +152,7 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
                 corr = reverse_check(sa_run, sb_run, sel, corr, refine, 0, cfg, reverse_selection=sel_r)
             final_map = fine(corr.point_map, refine)
             if multires and len(corr.landmark_pairs):
-                src = _snap(sa, ca, corr.landmark_pairs[:, 0], cfg)
+                src = _snap(sa, ca, corr.landmark_pairs[:, 0], cfg.facing_neighbors)
                 corr = replace(corr, landmark_pairs=np.stack([src, final_map[src]], axis=1))
             dt = t_sel + t_rsel + time.perf_counter() - t1
             ex = dict(extra)

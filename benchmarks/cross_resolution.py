@@ -44,9 +44,9 @@ def main():
     from ilc.evaluation import GroundTruthDistances, map_error
     from ilc.meshops import decimate, subdivide
 
-    col = open_collection(args.collection)
-    from correspondence import parse_overrides
+    from correspondence import parse_overrides  # this folder's harness: the same --set parsing
 
+    col = open_collection(args.collection)
     preset = dict(getattr(ilc.pipeline, args.preset.upper())) if args.preset else {}
     config = ilc.PipelineConfig(**{**preset, **parse_overrides(args.set)})
     pairs = col.pairs()[:: max(1, len(col.pairs()) // args.pairs)][: args.pairs]

@@ -334,6 +334,7 @@ def match(
         if method not in METHODS:
             _fail(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
         _check_pipeline_options(accurate, turbo)
+        pipeline = pipeline_name(fast=fast, coarse=coarse, turbo=turbo, accurate=accurate)
         if output is not None and output.exists() and output.is_dir():
             _fail(f"output is a directory: {output}")
         prog = Progress(["reading", "map"], enabled=not (quiet or json_out))
@@ -374,7 +375,7 @@ def match(
                         "source": str(source_path),
                         "target": str(target_path),
                         "method": method,
-                        "pipeline": pipeline_name(fast=fast, coarse=coarse, turbo=turbo, accurate=accurate),
+                        "pipeline": pipeline,
                         "landmark_pairs": pairs_out,
                         "pair_confidence": corr.pair_confidence,
                         "confidence": corr.confidence,
@@ -406,10 +407,10 @@ def match(
         _note_not_decimated((source, target), config, quiet)
         if quiet:
             return
-        _note_close_call(corr, pipeline_name(fast=fast, coarse=coarse, turbo=turbo, accurate=accurate))
+        _note_close_call(corr, pipeline)
         typer.echo(
             f"{source.name} -> {target.name}: {method} "
-            f"({pipeline_name(fast=fast, coarse=coarse, turbo=turbo, accurate=accurate)}), hypothesis '{corr.hypothesis}'"
+            f"({pipeline}), hypothesis '{corr.hypothesis}'"
             + (f" repaired ({', '.join(corr.repairs)})" if corr.repairs else "") + " "
             f"(distortion {corr.energy['distortion']:.3f}, flipped {corr.energy['flipped']:.2f}, "
             f"uncovered {corr.energy['uncovered']:.2f}), "

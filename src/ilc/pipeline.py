@@ -1620,11 +1620,11 @@ def _normals(known: Shape, wanted: Shape, cfg: PipelineConfig) -> dict:
     return {"point_normals": known.vertex_normals, "query_normals": wanted.vertex_normals}
 
 
-def _snap(to: Shape, mesh: Shape, vertices, cfg: PipelineConfig) -> np.ndarray:
+def _snap(to: Shape, mesh: Shape, vertices, facing: bool) -> np.ndarray:
     """The vertices of ``to`` nearest to these ``vertices`` of ``mesh`` (facing their way with
-    ``facing_neighbors``): landmarks moved between a mesh and its decimated copy."""
+    ``facing``, ``PipelineConfig.facing_neighbors``): between a mesh and its decimated copy."""
     v = np.asarray(vertices, dtype=np.int64)
-    return to.nearest_vertex(mesh.vertices[v], mesh.vertex_normals[v] if cfg.facing_neighbors else None)
+    return to.nearest_vertex(mesh.vertices[v], mesh.vertex_normals[v] if facing else None)
 
 
 def lift_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map,
@@ -1640,14 +1640,10 @@ def lift_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: 
     -------
     (n_source,) int64
     """
-    if coarse_source is source:
-        near = np.arange(source.n_vertices)
-    else:
-        near = coarse_source.nearest_vertex(source.vertices, source.vertex_normals if facing else None)
+    every = np.arange(source.n_vertices)
+    near = every if coarse_source is source else _snap(coarse_source, source, every, facing)
     image = np.asarray(coarse_map, dtype=np.int64)[near]
-    if coarse_target is target:
-        return image
-    return target.nearest_vertex(coarse_target.vertices[image], coarse_target.vertex_normals[image] if facing else None)
+    return image if coarse_target is target else _snap(target, coarse_target, image, facing)
 
 
 FINE_BASES = ("two_grid", "arpack")
@@ -1818,13 +1814,14 @@ def correspond(
             given = landmarks
             if not isinstance(landmarks, str):  # the user's pairs, moved to the nearest coarse vertices
                 pairs = _given_pairs(source, target, landmarks)
-                given = np.stack([_snap(cs, source, pairs[:, 0], cfg), _snap(ct, target, pairs[:, 1], cfg)], axis=1)
+                facing = cfg.facing_neighbors
+                given = np.stack([_snap(cs, source, pairs[:, 0], facing), _snap(ct, target, pairs[:, 1], facing)], axis=1)
             corr = _correspond(cs, ct, method, given, seed, cfg, timer)
             with timer("fine"):
                 C, point_map = _fine_map(source, target, cs, ct, corr.point_map, method, seed, cfg)
                 point_map = np.asarray(point_map, dtype=np.int64)
                 if len(corr.landmark_pairs):
-                    src = _snap(source, cs, corr.landmark_pairs[:, 0], cfg)
+                    src = _snap(source, cs, corr.landmark_pairs[:, 0], cfg.facing_neighbors)
                     lp = np.stack([src, point_map[src]], axis=1)
                 else:
                     lp = np.zeros((0, 2), np.int64)
