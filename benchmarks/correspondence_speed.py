@@ -19,6 +19,9 @@ reported (the machine is shared, so absolute seconds drift; the ratio is the num
 on the shared machine then costs only the round it hits).
 
     OMP_NUM_THREADS=1 python benchmarks/correspondence_speed.py [--pairs 5] [--variants c+fast,turbo] [--repeats 3]
+
+``--set KEY=VALUE`` (repeatable, as in ``correspondence.py``) adds the variant "turbo+set": turbo
+with those fields changed, e.g. ``--variants turbo,turbo+set --set coarse_vertices=1000``.
 """
 
 from __future__ import annotations
@@ -46,9 +49,12 @@ def main():
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--variants", default="ilc,one-way,fast,coarse,c+fast",
                     help="the ilc variants to run, comma-separated (pyFM always runs): ilc, one-way, fast, "
-                    "coarse, c+fast, turbo, turbo-own, turbo-one-way")
+                    "coarse, c+fast, turbo, turbo-own, turbo-one-way, turbo+set (with --set)")
     ap.add_argument("--repeats", type=int, default=1, help="rounds per pair; each tool's best time counts")
+    ap.add_argument("--set", action="append", metavar="KEY=VALUE", dest="overrides",
+                    help="a PipelineConfig field of the variant turbo+set (turbo with these changed)")
     args = ap.parse_args()
+    from correspondence import parse_overrides  # benchmarks/ is the script's own folder
 
     from pyFM.functional import FunctionalMapping
     from pyFM.mesh import TriMesh
@@ -66,7 +72,8 @@ def main():
                 ("coarse", {"coarse_vertices": COARSE_VERTICES}),
                 ("c+fast", dict(COARSE_FAST)), ("turbo", dict(TURBO)),
                 ("turbo-own", {**TURBO, "copy_spectrum": "own"}),
-                ("turbo-one-way", {**TURBO, "reverse_check": False})]
+                ("turbo-one-way", {**TURBO, "reverse_check": False}),
+                ("turbo+set", {**TURBO, **parse_overrides(args.overrides)})]
     wanted = args.variants.split(",")
     if unknown := set(wanted) - {name for name, _ in variants}:
         raise SystemExit(f"unknown variants: {', '.join(sorted(unknown))}")

@@ -404,3 +404,16 @@ def test_demo_writes_everything(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["mean_error_x100"] < 3.0 and summary["flipped"] is False
     assert summary["pipeline"] == "turbo"  # the command line's default
+
+
+def test_match_on_a_mesh_too_small_for_the_basis(tmp_path, star_file):
+    """A mesh with no more vertices than the basis has eigenfunctions: one line, exit 2, no map."""
+    v, f = icosphere(1)  # 42 vertices, k_final is 100
+    small = tmp_path / "small.off"
+    trimesh.Trimesh(v, f, process=False).export(small)
+    out = tmp_path / "map.txt"
+    for args in ([str(small), str(star_file)], [str(star_file), str(small)]):
+        r = runner.invoke(app, ["match", *args, "-o", str(out), "--quiet"])
+        assert r.exit_code == 2 and "42 vertices" in r.stderr and "more than 100" in r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.output
+        assert not out.exists()

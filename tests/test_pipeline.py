@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ilc.datasets import example_collection
-from ilc.errors import InvalidArgumentError
+from ilc.errors import InvalidArgumentError, InvalidShapeError
 from ilc.evaluation import GroundTruthDistances, landmark_pair_correct, map_error
 from ilc.pipeline import PipelineConfig, correspond
 
@@ -319,6 +319,15 @@ def test_bad_arguments(example):
         correspond(a, b, config=PipelineConfig(refine_sampling="random"))
     with pytest.raises(InvalidArgumentError):
         correspond(a, b, config=PipelineConfig(copy_spectrum="borrowed", **COARSE))
+    from ilc import Shape
+
+    from .conftest import icosphere
+
+    tiny = Shape(*icosphere(1), name="tiny")  # 42 vertices: fewer than the basis's 100 eigenfunctions
+    for pair in ((tiny, b), (a, tiny)):
+        with pytest.raises(InvalidShapeError, match="tiny: 42 vertices"):
+            correspond(*pair)
+    correspond(tiny, tiny, config=PipelineConfig(k_final=30, k_polish=None, k_verify=20))  # fine with a smaller basis
 
 
 @pytest.mark.parametrize("pair", [("tr_reg_002", "tr_reg_003"), ("tr_reg_042", "tr_reg_048")])

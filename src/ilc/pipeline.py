@@ -62,7 +62,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .errors import InvalidArgumentError
+from .errors import InvalidArgumentError, InvalidShapeError
 from .matching import SYMMETRY_ASSIGNMENTS
 from .shape import Shape
 
@@ -1796,6 +1796,10 @@ def correspond(
         raise InvalidArgumentError(f"copy_spectrum must be one of {', '.join(COPY_SPECTRA)}, got {cfg.copy_spectrum!r}")
     if method not in METHODS:
         raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    for shape, role in ((source, "source"), (target, "target")):
+        if shape.n_vertices <= cfg.k_final:  # said here, not as a failed eigensolve deep inside
+            raise InvalidShapeError(f"{shape.name or role}: {shape.n_vertices} vertices; a dense map needs more than "
+                                    f"{cfg.k_final} (the {cfg.k_final} eigenfunctions of PipelineConfig.k_final)")
     timer = _Timer()
     if method in REVERSIBLE and cfg.coarse_vertices is not None:
         with timer("decimate"):
