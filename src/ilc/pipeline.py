@@ -1782,6 +1782,13 @@ def correspond(
         For the ZoomOut methods on meshes larger than ``coarse_factor * coarse_vertices``,
         the map is chosen on decimated copies and refined on the full meshes
         (``Correspondence.resolution``).
+
+    Raises
+    ------
+    InvalidShapeError
+        A mesh with no more than ``k_final`` vertices (the basis would not fit).
+    InvalidArgumentError
+        An unknown method, landmark mode or configuration value; landmark pairs out of range.
     """
     cfg = config or PipelineConfig()
     if cfg.polish not in POLISHES:
