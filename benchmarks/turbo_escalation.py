@@ -5,14 +5,19 @@ map (``Correspondence.alternatives``) that sends at least ``D`` of the sampled v
 and scores within ``r`` times the kept map's score, or (``|product``) the pair was verified in the
 product form. A flagged pair takes the slower pipeline's map (its record in the default's or
 ``--coarse --fast``'s full-list files). Printed: the share flagged, the mean error x100 of the mixed
-list, and how many of turbo's maps with error > 5 were flagged. No pipeline is run.
+list, and how many of turbo's maps with error > 5 were flagged. The last row is ``ilc match``'s
+close-call note (:func:`ilc.pipeline.close_call`, which suggests ``--accurate``). No pipeline is run.
 
-    python benchmarks/turbo_escalation.py --collection TOSCA_r
+    python benchmarks/turbo_escalation.py --collection TOSCA_r [--turbo turbo_close]
+
+``--turbo``: the turbo records to read, ``results/<collection>.<name>.jsonl`` ("turbo", the default,
+made the stored ``turbo_escalation_*.txt``; "turbo_close": the current turbo's, ``*_close.txt``).
 """
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 from reverse_gate import AUTO, load as load_records  # benchmarks/ is the script's own folder
@@ -37,8 +42,11 @@ def rival_ratio(record: dict, share: float) -> float:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--collection", default="FAUST_r")
+    ap.add_argument("--turbo", default="turbo", help="the turbo records: results/<collection>.<TURBO>.jsonl")
     args = ap.parse_args(argv)
-    turbo = load(args.collection, ("turbo",))
+    from ilc.pipeline import close_call
+
+    turbo = load(args.collection, (args.turbo,))
     slow = {"default": load(args.collection, DEFAULT_FILES), "c+fast": load(args.collection, COARSE_FAST_FILES)}
     pairs = [p for p in turbo if all(p in s for s in slow.values())]
     err = np.array([turbo[p]["error"] for p in pairs])
@@ -47,13 +55,18 @@ def main(argv=None):
     print(f"{args.collection}: {len(pairs)} pairs; turbo {err.mean():.2f} ({bad.sum()} maps > 5), "
           + ", ".join(f"{k} {np.mean([s[p]['error'] for p in pairs]):.2f}" for k, s in slow.items()))
     print(f"{'rule':28s} {'flagged':>8s} {'-> default':>11s} {'-> c+fast':>10s} {'bad flagged':>12s}")
+    rules = []
     for share in (0.1, 0.2, 0.3):
         ratio = np.array([rival_ratio(turbo[p], share) for p in pairs])
         for r in (1.1, 1.25, 1.5, 2.0):
-            for name, flag in ((f"D {share} r {r}", ratio < r), (f"D {share} r {r} |product", (ratio < r) | product)):
-                mixed = {k: np.where(flag, [s[p]["error"] for p in pairs], err).mean() for k, s in slow.items()}
-                print(f"{name:28s} {flag.mean():8.2f} {mixed['default']:11.2f} {mixed['c+fast']:10.2f}"
-                      f" {int(np.sum(flag & bad)):>6d} / {int(bad.sum())}")
+            rules += [(f"D {share} r {r}", ratio < r), (f"D {share} r {r} |product", (ratio < r) | product)]
+    rules.append(("close call (ilc match)", np.array([
+        close_call(SimpleNamespace(score=turbo[p]["final_score"], energy_form=turbo[p]["energy_form"],
+                                   alternatives=turbo[p]["alternatives"])) for p in pairs])))
+    for name, flag in rules:
+        mixed = {k: np.where(flag, [s[p]["error"] for p in pairs], err).mean() for k, s in slow.items()}
+        print(f"{name:28s} {flag.mean():8.2f} {mixed['default']:11.2f} {mixed['c+fast']:10.2f}"
+              f" {int(np.sum(flag & bad)):>6d} / {int(bad.sum())}")
 
 
 if __name__ == "__main__":
