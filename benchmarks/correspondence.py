@@ -70,8 +70,8 @@ def run_pyfm(mesh_target, mesh_source, landmarks=None):
 
 def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES, overrides=None, refines=REFINES):
     from ilc.evaluation import GroundTruthDistances, is_flipped, landmark_pair_correct, map_error
-    from ilc.pipeline import (REVERSIBLE, PipelineConfig, _fine_map, _snap, coarse_copy, lift_map, refine_map,
-                              reverse_check, reverse_skipped, select_hypothesis)
+    from ilc.multires import _fine_map, _snap, coarse_copy, lift_map
+    from ilc.pipeline import REVERSIBLE, PipelineConfig, refine_map, reverse_check, reverse_skipped, select_hypothesis
 
     sa, sb = col.shape(a), col.shape(b)
     vts_a, vts_b = col.correspondence(a), col.correspondence(b)

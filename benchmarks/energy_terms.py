@@ -54,7 +54,8 @@ def _descriptors(shape, cfg):
 
 def measure(col, a, b, cfg):
     from ilc.evaluation import GroundTruthDistances, map_error
-    from ilc.pipeline import _init_fmap, _refine_samples, _repair_proposals, select_hypothesis
+    from ilc.multires import _refine_samples
+    from ilc.pipeline import _init_fmap, _repair_proposals, select_hypothesis
     from ilc.spectral.refine import fast_zoomout
     from ilc.verify import DistortionProbe, descriptor_residual, flipped_fraction
 

@@ -2,7 +2,7 @@
 
 For FAUST_r tr_reg_000 (5k vertices) and its midpoint subdivisions (20k, 80k): the first
 ``k`` eigenpairs by :func:`ilc.spectral.basis.laplacian_eigenbasis` (ARPACK, shift-invert), and
-by the two-grid path of ``ilc.pipeline._fine_eigenbasis``: the copy decimated to ~``coarse``
+by the two-grid path of ``ilc.multires._fine_eigenbasis``: the copy decimated to ~``coarse``
 vertices, its first ``1.3 k`` eigenvectors (ARPACK on the copy), interpolated to the full mesh,
 two steps of subspace iteration with Rayleigh-Ritz (:func:`ilc.spectral.basis.refined_eigenbasis`).
 Reported: seconds of each (the two-grid's with and without the copy's own solve, which
@@ -43,7 +43,8 @@ def main():
 
     from ilc.datasets import open_collection
     from ilc.meshops import subdivide
-    from ilc.pipeline import COARSE_VERTICES, TWO_GRID_TOLERANCE, PipelineConfig, _fine_basis_size, coarse_copy
+    from ilc.multires import TWO_GRID_TOLERANCE, _fine_basis_size, coarse_copy
+    from ilc.pipeline import COARSE_VERTICES, PipelineConfig
     from ilc.shape import Shape
     from ilc.spectral.basis import interpolation_matrix, laplacian_eigenbasis, refined_eigenbasis
 

@@ -4,7 +4,7 @@ subdivided to ~20k and ~80k vertices.
 Midpoint subdivision keeps the original vertices first, so the ground truth of the 5k meshes
 still holds. For each level the pair runs twice, with the exact (float32 GEMM) and the
 approximate cell search (:func:`ilc.spectral.convert.nearest_neighbors`, ``method="cells"``) in the
-final map of step 9 (``ilc.pipeline.CELL_SEARCH_ABOVE`` set past / below the meshes' size):
+final map of step 9 (``ilc.multires.CELL_SEARCH_ABOVE`` set past / below the meshes' size):
 seconds from the arrays to the map, ``timings["fine"]``, the mean geodesic error x100 over every
 ``--every``-th ground-truth point (distances on the subdivided target), and the share of source
 vertices both maps send to the same target vertex. Single thread.
@@ -36,6 +36,7 @@ def main():
     args = ap.parse_args()
 
     import ilc
+    import ilc.multires as multires
     import ilc.pipeline as pipeline
     from ilc.datasets import open_collection
     from ilc.evaluation import GroundTruthDistances, map_error
@@ -64,7 +65,7 @@ def main():
         limits = {"exact": 10 ** 9, "cells": 0}
         for search in args.searches.split(","):
             limit = limits[search]
-            pipeline.CELL_SEARCH_ABOVE = limit
+            multires.CELL_SEARCH_ABOVE = limit  # read by _fine_map there
             t = time.perf_counter()
             src, tgt = ilc.Shape(*meshes[0], name=a), ilc.Shape(*meshes[1], name=b)
             corr = ilc.correspond(src, tgt, config=PipelineConfig(**setting))

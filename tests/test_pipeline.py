@@ -189,7 +189,7 @@ def test_copy_spectrum_fine_gives_the_copy_the_full_meshes_eigenpairs(example):
     assert overlap(V_c) > 0.99 > 0.9 > overlap(V_o)
     # a fine basis of another size from the carrying copy starts from the copy's own eigenpairs
     # (the carried ones are too few to start from)
-    from ilc.pipeline import _fine_eigenbasis
+    from ilc.multires import _fine_eigenbasis
 
     V60 = _fine_eigenbasis(a, carried, 60, cfg)
     M = a.laplacian[1].diagonal()
@@ -747,7 +747,7 @@ def test_fine_eigenbasis_is_two_grid_and_falls_back_to_arpack(monkeypatch):
     """The fine ZoomOut's basis: the two-grid one (spanning ARPACK's), ARPACK's itself where asked,
     where the residual stays high, or where the start block breaks the Rayleigh-Ritz step."""
     import ilc.spectral.basis
-    from ilc.pipeline import _fine_eigenbasis
+    from ilc.multires import _fine_eigenbasis
     from ilc.shape import Shape
 
     from .conftest import icosphere
@@ -782,7 +782,7 @@ def test_fine_eigenbasis_is_two_grid_and_falls_back_to_arpack(monkeypatch):
 def test_fine_map_searches_cells_on_large_meshes(monkeypatch):
     """``--coarse``'s last map uses the approximate cell search where both meshes are larger than
     ``CELL_SEARCH_ABOVE`` vertices, the exact one below; either way a map onto the full target."""
-    import ilc.pipeline as pl
+    import ilc.multires as pl
     import ilc.spectral.refine as rf
     from ilc.shape import Shape
 

@@ -253,7 +253,7 @@ def test_grid_sampling_spreads_about_n_samples_like_farthest_points():
 
 
 def test_refine_samples_of_every_vertex_are_all_vertices(starfish):
-    from ilc.pipeline import _refine_samples
+    from ilc.multires import _refine_samples
 
     np.testing.assert_array_equal(_refine_samples(starfish, starfish.n_vertices + 5, 0),
                                   np.arange(starfish.n_vertices))

@@ -145,7 +145,7 @@ def _note_close_call(corr, pipeline: str):
 def _note_not_decimated(shapes, config, quiet: bool):
     """Where the map is chosen on decimated copies: say which mesh large enough to be decimated could
     not be (it was used whole)."""
-    from .pipeline import decimated_copy, wants_coarse_copy
+    from .multires import decimated_copy, wants_coarse_copy
 
     if quiet:
         return
