@@ -222,18 +222,24 @@ def parse_overrides(items) -> dict:
     return out
 
 
-def close_calls(auto, margin: float = 0.05, share: float = 0.2):
-    """How well ``Correspondence.alternatives`` warns of a wrong map: maps with a rival that scores
-    within ``margin`` (relative) and sends more than ``share`` of the vertices elsewhere."""
+def record_close_call(record: dict, margin: float = 0.05, share: float = 0.2) -> bool:
+    """:func:`ilc.pipeline.close_call` of a harness record (``final_score``, ``energy_form``,
+    ``alternatives``): the rule ``ilc match``'s note uses."""
     from types import SimpleNamespace
 
     from ilc.pipeline import close_call
 
+    return close_call(SimpleNamespace(score=record["final_score"], energy_form=record["energy_form"],
+                                      alternatives=record["alternatives"]), margin, share)
+
+
+def close_calls(auto, margin: float = 0.05, share: float = 0.2):
+    """How well ``Correspondence.alternatives`` warns of a wrong map: maps with a rival that scores
+    within ``margin`` (relative) and sends more than ``share`` of the vertices elsewhere."""
     rows = [x for x in auto if "alternatives" in x]
     if not rows:
         return
-    flag = np.array([close_call(SimpleNamespace(score=x["final_score"], energy_form=x["energy_form"],
-                                                alternatives=x["alternatives"]), margin, share) for x in rows])
+    flag = np.array([record_close_call(x, margin, share) for x in rows])
     err = np.array([x["error"] for x in rows])
     bad = err > 5
     print(f"close calls (a rival within {100 * margin:.0f} % of the score sending > {100 * share:.0f} % of the "

@@ -39,16 +39,14 @@ def main():
     from scipy.spatial import cKDTree
 
     import ilc
-    import ilc.pipeline
     from ilc.datasets import open_collection
     from ilc.evaluation import GroundTruthDistances, map_error
     from ilc.meshops import decimate, subdivide
 
-    from correspondence import parse_overrides  # this folder's harness: the same --set parsing
+    from correspondence import parse_overrides, preset  # this folder's harness: the same --preset / --set
 
     col = open_collection(args.collection)
-    preset = dict(getattr(ilc.pipeline, args.preset.upper())) if args.preset else {}
-    config = ilc.PipelineConfig(**{**preset, **parse_overrides(args.set)})
+    config = ilc.PipelineConfig(**{**preset(args.preset), **parse_overrides(args.set)})
     pairs = col.pairs()[:: max(1, len(col.pairs()) // args.pairs)][: args.pairs]
     cache = tempfile.mkdtemp(prefix="ilc-xres-")  # ground-truth tables of the remeshed targets
     variants = ("same", "decimated", "half-fine")

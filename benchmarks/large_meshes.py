@@ -37,13 +37,14 @@ def main():
 
     import ilc
     import ilc.multires as multires
-    import ilc.pipeline as pipeline
     from ilc.datasets import open_collection
     from ilc.evaluation import GroundTruthDistances, map_error
     from ilc.meshops import subdivide
     from ilc.pipeline import PipelineConfig
 
-    setting = dict(getattr(pipeline, args.preset.upper()))
+    from correspondence import preset  # benchmarks/ is the script's own folder
+
+    setting = preset(args.preset)
     label = "--coarse --fast" if args.preset == "coarse_fast" else "turbo (ilc match's default)"
 
     col = open_collection("FAUST_r")

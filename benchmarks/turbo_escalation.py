@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
-from reverse_gate import AUTO, load as load_records  # benchmarks/ is the script's own folder
+from correspondence import record_close_call  # benchmarks/ is the script's own folder
+from reverse_gate import AUTO, load as load_records
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: the default's full-list records (later files win per pair, as in correspondence.py --report)
@@ -44,8 +44,6 @@ def main(argv=None):
     ap.add_argument("--collection", default="FAUST_r")
     ap.add_argument("--turbo", default="turbo", help="the turbo records: results/<collection>.<TURBO>.jsonl")
     args = ap.parse_args(argv)
-    from ilc.pipeline import close_call
-
     turbo = load(args.collection, (args.turbo,))
     slow = {"default": load(args.collection, DEFAULT_FILES), "c+fast": load(args.collection, COARSE_FAST_FILES)}
     pairs = [p for p in turbo if all(p in s for s in slow.values())]
@@ -60,9 +58,7 @@ def main(argv=None):
         ratio = np.array([rival_ratio(turbo[p], share) for p in pairs])
         for r in (1.1, 1.25, 1.5, 2.0):
             rules += [(f"D {share} r {r}", ratio < r), (f"D {share} r {r} |product", (ratio < r) | product)]
-    rules.append(("close call (ilc match)", np.array([
-        close_call(SimpleNamespace(score=turbo[p]["final_score"], energy_form=turbo[p]["energy_form"],
-                                   alternatives=turbo[p]["alternatives"])) for p in pairs])))
+    rules.append(("close call (ilc match)", np.array([record_close_call(turbo[p]) for p in pairs])))
     for name, flag in rules:
         mixed = {k: np.where(flag, [s[p]["error"] for p in pairs], err).mean() for k, s in slow.items()}
         print(f"{name:28s} {flag.mean():8.2f} {mixed['default']:11.2f} {mixed['c+fast']:10.2f}"

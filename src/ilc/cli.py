@@ -265,11 +265,6 @@ def pipeline_name(*, fast: bool = False, coarse: bool = False, turbo: bool = Fal
     return {(True, True): "coarse-fast", (True, False): "fast", (False, True): "coarse"}.get((fast, coarse), "accurate")
 
 
-def _check_pipeline_options(accurate: bool, turbo: bool):
-    if accurate and turbo:
-        _fail("--accurate and --turbo are two different pipelines: choose one")
-
-
 @app.command()
 def match(
     source_path: Path = typer.Argument(..., metavar="SOURCE", help="Source mesh."),
@@ -333,7 +328,8 @@ def match(
 
         if method not in METHODS:
             _fail(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
-        _check_pipeline_options(accurate, turbo)
+        if accurate and turbo:
+            _fail("--accurate and --turbo are two different pipelines: choose one")
         pipeline = pipeline_name(fast=fast, coarse=coarse, turbo=turbo, accurate=accurate)
         if output is not None and output.exists() and output.is_dir():
             _fail(f"output is a directory: {output}")
@@ -350,8 +346,7 @@ def match(
                 _fail(f"{lm}: expected two integers per line (source vertex, target vertex)")
             # file indices -> indices of the kept meshes
             lm = _to_internal_pairs(pairs, source, target, lm)
-        full_resolution = (accurate or fast) and not (coarse or turbo)
-        if full_resolution and not (quiet or json_out) and method in REVERSIBLE:  # the methods --coarse helps
+        if pipeline in ("accurate", "fast") and not (quiet or json_out) and method in REVERSIBLE:  # the methods --coarse helps
             _note_large(source, target)
         prog.stage("landmarks, verification, refinement")
         if energy not in ("auto", "sum", "product"):
@@ -539,7 +534,7 @@ def demo(
             hypothesis=corr.hypothesis,
             mean_error_x100=100 * float(errors.mean()),
             flipped=flipped,
-            pipeline="accurate" if accurate else "turbo",
+            pipeline=pipeline_name(accurate=accurate),
             seconds={"landmarks": t_lm, **corr.timings},
         )
         write_text_atomic(out / "summary.json", dumps_json(summary) + "\n")

@@ -942,13 +942,11 @@ def close_call(corr: Correspondence, margin: float = 0.05, share: float = 0.2) -
 def close_rivals(corr: Correspondence, margin: float = 0.05, share: float = 0.2) -> list[dict]:
     """The ``alternatives`` of ``corr`` that make its choice a close call (:func:`close_call`)."""
     s = float(corr.score)
-    out = []
-    for alt in corr.alternatives:
-        rel = (alt["score"] / max(s, 1e-300) - 1 if corr.energy_form == "product"
-               else (alt["score"] - s) / max(abs(s), 1e-12))
-        if rel < margin and alt["disagreement"] > share:
-            out.append(alt)
-    return out
+
+    def relative(score):  # how much higher a rival scores: a ratio in the product form
+        return score / max(s, 1e-300) - 1 if corr.energy_form == "product" else (score - s) / max(abs(s), 1e-12)
+
+    return [alt for alt in corr.alternatives if relative(alt["score"]) < margin and alt["disagreement"] > share]
 
 
 def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Correspondence,
