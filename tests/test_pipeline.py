@@ -129,10 +129,77 @@ def test_turbo_chooses_on_small_copies_and_stays_accurate(example, auto, tmp_pat
     d = tmp_path_factory.mktemp("gtt")
     assert _map_error(col, corr.point_map, d) < _map_error(col, auto.point_map, d) + 0.5
     assert len(corr.landmark_pairs) >= 3
-    # the user's pairs go to the nearest vertices of the carrying copies
+    # the user's pairs go to the carrying copies (along the surface) and are reported as given
     given = correspond(a, b, landmarks=corr.landmark_pairs, config=PipelineConfig(**TURBO))
     assert given.hypothesis == "given" and given.resolution == corr.resolution
     assert _map_error(col, given.point_map, d) < 3.0
+    assert np.array_equal(given.landmark_pairs[:, 0], corr.landmark_pairs[: len(given.landmark_pairs), 0])
+
+
+def _hairpin(step: float = 0.02, width: float = 0.2, radius: float = 0.05):
+    """A strip folded back on itself: a bottom plate (z = 0, x from 0 to 1), a half-turn of
+    ``radius`` at x = 1, a top plate (z = 2 radius) back to x = 0. Returns (vertices, faces, u):
+    ``u`` is each vertex's arc length along the strip (the top plate has u > 1 + pi radius)."""
+    length = 2.0 + np.pi * radius
+    us = np.linspace(0.0, length, int(round(length / step)) + 1)
+    ws = np.linspace(0.0, width, int(round(width / step)) + 1)
+    theta = np.clip((us - 1.0) / radius, 0.0, np.pi)
+    x = np.where(us <= 1.0, us, np.where(theta < np.pi, 1.0 + radius * np.sin(theta), 1.0 - (us - 1.0 - np.pi * radius)))
+    z = radius * (1.0 - np.cos(theta))
+    U, W = np.meshgrid(np.arange(len(us)), np.arange(len(ws)), indexing="ij")
+    v = np.c_[x[U.ravel()], ws[W.ravel()], z[U.ravel()]]
+    idx = np.arange(len(v)).reshape(len(us), len(ws))
+    p, q, r, t = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    return v, np.concatenate([np.c_[p, q, r], np.c_[p, r, t]]), us[U.ravel()]
+
+
+def test_surface_snap_keeps_a_vertex_on_its_own_part():
+    """Given vertices move to a decimated copy along the full mesh's surface: where the copy has
+    no vertex near a point of the top plate of a folded strip, the nearest copy vertex in 3D is on
+    the bottom plate just below (0.1 away in 3D, ~2 along the surface); the surface snap keeps
+    the top plate."""
+    from ilc.multires import _snap, surface_snap
+    from ilc.shape import Shape
+
+    v, f, u = _hairpin()
+    full = Shape(v, f, name="hairpin")
+    radius = 0.05
+    top_far = (u > 1.0 + np.pi * radius) & (v[:, 0] < 0.5)  # the part of the top plate the copy lacks
+    keep = np.flatnonzero(~top_far)
+    renumber = np.full(len(v), -1)
+    renumber[keep] = np.arange(len(keep))
+    faces = renumber[f[np.all(~top_far[f], axis=1)]]
+    copy = Shape(v[keep], faces, name="hairpin copy")
+    query = np.flatnonzero(top_far & (v[:, 0] < 0.1) & (np.abs(v[:, 1] - 0.1) < 1e-9))
+    assert len(query) >= 2
+    nearest = keep[_snap(copy, full, query, False)]
+    along = keep[surface_snap(copy, full, query)]
+    assert np.all(v[nearest, 2] < 1e-9)  # the 3D nearest: the bottom plate
+    assert np.all(v[along, 2] > radius)  # along the surface: the top plate, where the copy resumes
+    assert np.all(np.abs(v[along, 0] - 0.5) < 0.05)
+    assert np.array_equal(surface_snap(full, full, query), query)  # a copy that is the mesh itself
+
+
+def test_given_pairs_on_thin_parts_reach_the_copies_along_the_surface(tosca, tmp_path_factory):
+    """TOSCA_r victoria1 -> victoria25 given 5 right pairs (the source's first 5 landmarks and their
+    ground-truth images): a fingertip's nearest vertex on the ~700-vertex copy in 3D lies on the
+    other side of the hand, and turbo's map was 13.7 x100 that way (``given_snap="nearest"``,
+    before); 2.1 along the surface (``benchmarks/given_landmarks.py --collection TOSCA_r --pairs
+    victoria1:victoria25``)."""
+    import ilc
+    from ilc.evaluation import carry_points
+    from ilc.pipeline import TURBO
+
+    a, b = tosca.shape("victoria1"), tosca.shape("victoria25")
+    va, vb = tosca.correspondence("victoria1"), tosca.correspondence("victoria25")
+    landmarks = ilc.ordered_landmarks(a, n=5).indices
+    pairs = np.c_[landmarks, carry_points(a, va, vb, landmarks)]
+    gt = GroundTruthDistances(b, vb, "test-victoria25", tmp_path_factory.mktemp("gt_given"))
+    corr = correspond(a, b, landmarks=pairs, config=PipelineConfig(**TURBO))
+    assert 100 * map_error(corr.point_map, va, gt) < 3.0
+    assert np.array_equal(corr.landmark_pairs[:, 0], pairs[:, 0])
+    with pytest.raises(InvalidArgumentError, match="given_snap"):
+        correspond(a, b, landmarks=pairs, config=PipelineConfig(**TURBO, given_snap="closest"))
 
 
 def test_coarse_copy_is_kept_and_skipped_where_it_cannot_help(example, sphere_shape, monkeypatch):

@@ -25,6 +25,8 @@ REFINE_SAMPLINGS = ("fps", "grid")
 COPY_SPECTRA = ("own", "fine")
 #: ``PipelineConfig.fine_basis``
 FINE_BASES = ("two_grid", "arpack")
+#: ``PipelineConfig.given_snap``
+GIVEN_SNAPS = ("surface", "nearest")
 ENERGY_KEYS = ("energy", "distortion", "flipped", "uncovered", "descriptor", "curvature")
 
 
@@ -327,6 +329,14 @@ class PipelineConfig:
     -0.01 / -0.03), but the choices moved both ways: FAUST_r 2.23 -> 2.42 (two bodies turned
     round, one turned back), TOSCA_r 3.22 -> 3.41 (18 maps better by > 0.5, 21 worse; dogs 4.19
     -> 2.82, victorias 4.48 -> 5.02). TURBO's thresholds were chosen on the plain neighbours' records.
+    ``given_snap``: how the user's landmark pairs (``landmarks=`` an array, ``ilc match --landmarks
+    FILE``) move to the decimated copies (``coarse_vertices``, turbo): "surface" (the default)
+    takes the copy vertex nearest along the full mesh's surface (:func:`ilc.multires.surface_snap`),
+    "nearest" the one nearest in 3D (as before), which can lie on another part where the copy has
+    thinned one out (a fingertip went to the other side of the hand). Measured with 5 right pairs
+    given, every third pair of the lists (``benchmarks/given_landmarks.py``): see the README,
+    "Your own landmarks". The map's reported ``landmark_pairs`` are then the user's own source
+    vertices with their images.
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -416,6 +426,7 @@ class PipelineConfig:
     fine_steps: int = 2
     copy_spectrum: str = "own"
     facing_neighbors: bool = False
+    given_snap: str = "surface"
 
 
 #: ``coarse_vertices`` of ``ilc match --coarse`` (the benchmarked size of the decimated copies)

@@ -141,6 +141,65 @@ def _snap(to: Shape, mesh: Shape, vertices, facing: bool) -> np.ndarray:
     return to.nearest_vertex(mesh.vertices[v], mesh.vertex_normals[v] if facing else None)
 
 
+def _edge_graph(shape: Shape):
+    """(n, n) sparse symmetric edge-length graph of ``shape`` (kept on the shape)."""
+    import scipy.sparse as sp
+
+    def build():
+        e = shape.edges
+        w = np.linalg.norm(shape.vertices[e[:, 0]] - shape.vertices[e[:, 1]], axis=1)
+        n = shape.n_vertices
+        return sp.coo_matrix((np.r_[w, w], (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n)).tocsr()
+
+    return shape.memo("edge_graph", None, build)
+
+
+def _stand_ins(to: Shape, mesh: Shape) -> np.ndarray:
+    """(mesh.n_vertices,) for each full vertex the copy vertex it stands in for, else -1.
+
+    Each copy vertex stands for the full vertex nearest to it in 3D (the copy's vertices lie on
+    the full surface, so that one is on the right part); of copy vertices sharing one, the nearest.
+    """
+    stands_for = mesh.nearest_vertex(to.vertices)
+    gap = np.linalg.norm(to.vertices - mesh.vertices[stands_for], axis=1)
+    order = np.lexsort((gap, stands_for))
+    first = np.r_[True, stands_for[order][1:] != stands_for[order][:-1]]
+    copy_of = np.full(mesh.n_vertices, -1, dtype=np.int64)
+    copy_of[stands_for[order][first]] = order[first]
+    return copy_of
+
+
+def surface_snap(to: Shape, mesh: Shape, vertices) -> np.ndarray:
+    """The vertices of the decimated copy ``to`` nearest along ``mesh``'s surface to these
+    ``vertices`` of ``mesh`` (the full mesh).
+
+    Each copy vertex stands for a full vertex (:func:`_stand_ins`); each given vertex takes the
+    copy vertex whose stand-in is nearest to it along ``mesh``'s edges (Dijkstra, searched within
+    a few of the copy's edge lengths first). The nearest copy vertex in 3D (:func:`_snap`) can lie
+    on another part where the copy has thinned one out: a fingertip of TOSCA_r victoria1 went to
+    the other side of the hand (normals -0.86 apart), and turbo's map from 5 right pairs had error
+    13.7 x100 that way, 2.1 along the surface (``benchmarks/given_landmarks.py --collection TOSCA_r
+    --pairs victoria1:victoria25``; over a third of the lists: ``PipelineConfig.given_snap``).
+
+    Returns
+    -------
+    (len(vertices),) int64
+    """
+    from scipy.sparse.csgraph import dijkstra
+
+    v = np.asarray(vertices, dtype=np.int64).ravel()
+    if to is mesh or len(v) == 0:
+        return v.copy()
+    copy_of = _stand_ins(to, mesh)
+    seeds = np.flatnonzero(copy_of >= 0)
+    graph = _edge_graph(mesh)
+    d = dijkstra(graph, indices=v, limit=4.0 * to.mean_edge_length)[:, seeds]
+    far = ~np.isfinite(d).any(axis=1)
+    if far.any():  # nothing within the limit: search the whole mesh for those
+        d[far] = dijkstra(graph, indices=v[far])[:, seeds]
+    return copy_of[seeds[np.argmin(d, axis=1)]]
+
+
 def lift_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map,
              facing: bool = False) -> np.ndarray:
     """A map between decimated copies as a map between the full meshes, by nearest vertices (3D).

@@ -65,13 +65,13 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .config import (COARSE_FAST, COARSE_VERTICES, COPY_SPECTRA, ENERGY_KEYS, FAST, FINE_BASES, METHODS, POLISHES,
-                     PRODUCT_WEIGHTS, REFINE_SAMPLINGS, REVERSE_WEIGHTS, REVERSIBLE, TURBO, PipelineConfig)
+from .config import (COARSE_FAST, COARSE_VERTICES, COPY_SPECTRA, ENERGY_KEYS, FAST, FINE_BASES, GIVEN_SNAPS, METHODS,
+                     POLISHES, PRODUCT_WEIGHTS, REFINE_SAMPLINGS, REVERSE_WEIGHTS, REVERSIBLE, TURBO, PipelineConfig)
 from .errors import InvalidArgumentError, InvalidShapeError
 from .matching import SYMMETRY_ASSIGNMENTS
 from .multires import (_copy_basis_is_start_only, _fine_basis_size, _fine_k, _fine_map,
                        _refine_samples, _snap, _zoomout_to, coarse_copy, decimated_copy, lift_map,
-                       wants_coarse_copy)
+                       surface_snap, wants_coarse_copy)
 from .shape import Shape
 
 #: the public names; the settings (:mod:`ilc.config`) and the copies (:mod:`ilc.multires`) are
@@ -80,7 +80,7 @@ __all__ = [
     "correspond", "Correspondence", "PipelineConfig", "Selection", "select_hypothesis", "refine_map",
     "reverse_check", "reversed_map", "reverse_skipped", "close_call", "close_rivals",
     "METHODS", "REVERSIBLE", "POLISHES", "REFINE_SAMPLINGS", "COPY_SPECTRA", "ENERGY_KEYS", "FINE_BASES",
-    "PRODUCT_WEIGHTS", "REVERSE_WEIGHTS", "COARSE_VERTICES", "FAST", "COARSE_FAST", "TURBO",
+    "GIVEN_SNAPS", "PRODUCT_WEIGHTS", "REVERSE_WEIGHTS", "COARSE_VERTICES", "FAST", "COARSE_FAST", "TURBO",
     "coarse_copy", "decimated_copy", "wants_coarse_copy", "lift_map",
 ]
 
@@ -1113,6 +1113,8 @@ def correspond(
         raise InvalidArgumentError(f"fine_steps must be a whole number >= 1, got {cfg.fine_steps!r}")
     if cfg.refine_sampling not in REFINE_SAMPLINGS:
         raise InvalidArgumentError(f"refine_sampling must be one of {', '.join(REFINE_SAMPLINGS)}, got {cfg.refine_sampling!r}")
+    if cfg.given_snap not in GIVEN_SNAPS:
+        raise InvalidArgumentError(f"given_snap must be one of {', '.join(GIVEN_SNAPS)}, got {cfg.given_snap!r}")
     if cfg.copy_spectrum not in COPY_SPECTRA:
         raise InvalidArgumentError(f"copy_spectrum must be one of {', '.join(COPY_SPECTRA)}, got {cfg.copy_spectrum!r}")
     if method not in METHODS:
@@ -1136,17 +1138,22 @@ def correspond(
             if cfg.copy_spectrum == "fine":
                 with timer("spectra"):  # the full meshes' bases, solved now instead of in "fine"
                     cs, ct = coarse_copy(source, cfg), coarse_copy(target, cfg)
-            given = landmarks
-            if not isinstance(landmarks, str):  # the user's pairs, moved to the nearest coarse vertices
+            given, pairs = landmarks, None
+            if not isinstance(landmarks, str):  # the user's pairs, moved to the copies' vertices
                 pairs = _given_pairs(source, target, landmarks)
-                facing = cfg.facing_neighbors
-                given = np.stack([_snap(cs, source, pairs[:, 0], facing), _snap(ct, target, pairs[:, 1], facing)], axis=1)
+                if cfg.given_snap == "surface":
+                    snap = surface_snap
+                else:
+                    def snap(copy, full, vertices):
+                        return _snap(copy, full, vertices, cfg.facing_neighbors)
+                given = np.stack([snap(cs, source, pairs[:, 0]), snap(ct, target, pairs[:, 1])], axis=1)
             corr = _correspond(cs, ct, method, given, seed, cfg, timer)
             with timer("fine"):
                 C, point_map = _fine_map(source, target, cs, ct, corr.point_map, method, seed, cfg)
                 point_map = np.asarray(point_map, dtype=np.int64)
-                if len(corr.landmark_pairs):
-                    src = _snap(source, cs, corr.landmark_pairs[:, 0], cfg.facing_neighbors)
+                if len(corr.landmark_pairs):  # the user's own source vertices where pairs were given
+                    src = pairs[: len(corr.landmark_pairs), 0] if pairs is not None else \
+                        _snap(source, cs, corr.landmark_pairs[:, 0], cfg.facing_neighbors)
                     lp = np.stack([src, point_map[src]], axis=1)
                 else:
                     lp = np.zeros((0, 2), np.int64)
