@@ -1086,7 +1086,9 @@ def correspond(
         "auto": match landmarks and verify (recommended); "none": no
         landmarks; "rank": landmark i of the source with landmark i of the
         target (the paper's use, kept for comparison); an array: these
-        (source vertex, target vertex) pairs, used as given.
+        (source vertex, target vertex) pairs, used as given (on decimated copies: their
+        vertices nearest along the surface, ``PipelineConfig.given_snap``; ``landmark_pairs``
+        then reports the given source vertices with their images).
     seed : int
     config : PipelineConfig, optional
 
