@@ -49,8 +49,9 @@ def distance_gap(shape_a, shape_b, vts_a, vts_b, samples: int, seed: int = 0) ->
 def main(argv=None) -> None:
     import ilc
     from ilc.datasets import open_collection
-    from ilc.evaluation import GroundTruthDistances, carry_points, map_error
+    from ilc.evaluation import GroundTruthDistances, map_error
     from correspondence import parse_overrides  # benchmarks/ is on sys.path when run as a script
+    from given_landmarks import given_pairs
     from ilc.pipeline import PipelineConfig
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -74,9 +75,7 @@ def main(argv=None) -> None:
         row = f"{a + ' -> ' + b:<28} {gap:6.3f} {gap_max:8.3f}"
         if not args.no_maps:
             gt = GroundTruthDistances(sb, vb, f"{args.collection}-{b}")
-            landmarks = ilc.ordered_landmarks(sa, n=5).indices
-            pairs = np.c_[landmarks, carry_points(sa, va, vb, landmarks)]
-            given = ilc.correspond(sa, sb, landmarks=pairs, config=cfg)
+            given = ilc.correspond(sa, sb, landmarks=given_pairs(col, a, b), config=cfg)
             spread = np.random.default_rng(1).choice(len(va), size=args.spread, replace=False)
             spread_map = ilc.correspond(sa, sb, landmarks=np.c_[va[spread], vb[spread]], config=cfg)
             none = ilc.correspond(sa, sb, landmarks="none", config=cfg)

@@ -346,7 +346,8 @@ def match(
                 _fail(f"{lm}: expected two integers per line (source vertex, target vertex)")
             # file indices -> indices of the kept meshes
             lm = _to_internal_pairs(pairs, source, target, lm)
-        if pipeline in ("accurate", "fast") and not (quiet or json_out) and method in REVERSIBLE:  # the methods --coarse helps
+        # the methods --coarse helps, where the pipeline runs at full resolution
+        if pipeline in ("accurate", "fast") and not (quiet or json_out) and method in REVERSIBLE:
             _note_large(source, target)
         prog.stage("landmarks, verification, refinement")
         if energy not in ("auto", "sum", "product"):

@@ -141,19 +141,6 @@ def _snap(to: Shape, mesh: Shape, vertices, facing: bool) -> np.ndarray:
     return to.nearest_vertex(mesh.vertices[v], mesh.vertex_normals[v] if facing else None)
 
 
-def _edge_graph(shape: Shape):
-    """(n, n) sparse symmetric edge-length graph of ``shape`` (kept on the shape)."""
-    import scipy.sparse as sp
-
-    def build():
-        e = shape.edges
-        w = np.linalg.norm(shape.vertices[e[:, 0]] - shape.vertices[e[:, 1]], axis=1)
-        n = shape.n_vertices
-        return sp.coo_matrix((np.r_[w, w], (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n)).tocsr()
-
-    return shape.memo("edge_graph", None, build)
-
-
 def _stand_ins(to: Shape, mesh: Shape) -> np.ndarray:
     """(mesh.n_vertices,) for each full vertex the copy vertex it stands in for, else -1.
 
@@ -192,7 +179,7 @@ def surface_snap(to: Shape, mesh: Shape, vertices) -> np.ndarray:
         return v.copy()
     copy_of = _stand_ins(to, mesh)
     seeds = np.flatnonzero(copy_of >= 0)
-    graph = _edge_graph(mesh)
+    graph = mesh.edge_graph
     d = dijkstra(graph, indices=v, limit=4.0 * to.mean_edge_length)[:, seeds]
     far = ~np.isfinite(d).any(axis=1)
     if far.any():  # nothing within the limit: search the whole mesh for those

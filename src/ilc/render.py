@@ -239,16 +239,6 @@ def check_pairs(landmark_pairs, n_source: int, n_target: int) -> np.ndarray:
     return np.c_[s, t]
 
 
-def _edge_graph(shape):
-    import scipy.sparse as sp
-
-    e = shape.edges
-    v = shape.vertices
-    w = np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1)
-    n = shape.n_vertices
-    return sp.coo_matrix((np.r_[w, w], (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n)).tocsr()
-
-
 def _push(source_values: np.ndarray, pm: np.ndarray, target) -> np.ndarray:
     """Mean of the source values mapped to each target vertex; unhit vertices copy the nearest hit one."""
     nt = target.n_vertices
@@ -259,7 +249,7 @@ def _push(source_values: np.ndarray, pm: np.ndarray, target) -> np.ndarray:
     if not hit.all():
         from scipy.sparse.csgraph import dijkstra
 
-        _, _, src = dijkstra(_edge_graph(target), directed=False, indices=np.flatnonzero(hit), min_only=True,
+        _, _, src = dijkstra(target.edge_graph, directed=False, indices=np.flatnonzero(hit), min_only=True,
                              return_predecessors=True)
         ok = (src >= 0) & ~hit
         out[ok] = out[src[ok]]

@@ -13,6 +13,7 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
+import scipy.sparse as sp
 
 from . import meshops
 from .errors import InvalidArgumentError, InvalidShapeError
@@ -313,6 +314,15 @@ class Shape:
     def adjacency(self):
         """(n, n) sparse 0/1 vertex adjacency."""
         return meshops.vertex_adjacency(self.n_vertices, self.faces)
+
+    @cached_property
+    def edge_graph(self):
+        """(n, n) sparse symmetric graph of the edges weighted by their lengths (for shortest
+        paths along the mesh, ``scipy.sparse.csgraph.dijkstra``)."""
+        e = self.edges
+        w = np.linalg.norm(self.vertices[e[:, 0]] - self.vertices[e[:, 1]], axis=1)
+        n = self.n_vertices
+        return sp.coo_matrix((np.r_[w, w], (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n)).tocsr()
 
     @cached_property
     def kdtree(self):
