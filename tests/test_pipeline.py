@@ -202,6 +202,27 @@ def test_given_pairs_on_thin_parts_reach_the_copies_along_the_surface(tosca, tmp
         correspond(a, b, landmarks=pairs, config=PipelineConfig(**TURBO, given_snap="closest"))
 
 
+def test_reoriented_fit_mends_the_chosen_map_and_keeps_the_choice(tosca, tmp_path_factory):
+    """TOSCA_r horse15 -> horse17 with turbo: the chosen landmark set's map fitted again with the
+    landmarks' heat kernel maps in the orientation term (``reorient_landmarks``) scores lower and
+    is kept; the hypothesis stays the same (measured 5.27 -> 2.41 x100, full lists
+    ``benchmarks/results/*.turbo_reorient.jsonl``)."""
+    from ilc.pipeline import TURBO
+
+    a, b = tosca.shape("horse15"), tosca.shape("horse17")
+    gt = GroundTruthDistances(b, tosca.correspondence("horse17"), "test-horse17", tmp_path_factory.mktemp("gt_ro"))
+    error = lambda corr: 100 * map_error(corr.point_map, tosca.correspondence("horse15"), gt)  # noqa: E731
+    cfg = PipelineConfig(**TURBO)
+    assert cfg.reorient_landmarks > 0
+    plain = correspond(a, b, config=replace(cfg, reorient_landmarks=0.0))
+    corr = correspond(a, b, config=cfg)
+    assert "reoriented" in corr.repairs and "reoriented" not in plain.repairs
+    assert corr.hypothesis == plain.hypothesis
+    assert error(plain) > 4.0 and error(corr) < 3.5
+    with pytest.raises(InvalidArgumentError, match="reorient_keep"):
+        correspond(a, b, config=replace(cfg, reorient_keep="sometimes"))
+
+
 def test_coarse_copy_is_kept_and_skipped_where_it_cannot_help(example, sphere_shape, monkeypatch):
     import ilc.meshops
     from ilc.pipeline import coarse_copy

@@ -128,9 +128,9 @@ def _note_large(source, target):
 def _note_close_call(corr, pipeline: str):
     """Say where the choice was a close call (:func:`ilc.pipeline.close_call`: a rival map within
     5 % of the kept one's score sends more than 20 % of the vertices elsewhere). On turbo's
-    full-list maps it flagged 13 of 300 FAUST_r and 16 of 284 TOSCA_r pairs (mean error x100 6.0 /
-    5.7 against 2.1 / 3.1 for the others); the accurate pipeline's maps of those pairs were
-    better by > 0.5 in 7 of the 29 and worse in 3."""
+    full-list maps (before its second fit, ``*.turbo_close.jsonl``) it flagged 13 of 300 FAUST_r
+    and 16 of 284 TOSCA_r pairs (mean error x100 6.0 / 5.7 against 2.1 / 3.1 for the others); the
+    accurate pipeline's maps of those pairs were better by > 0.5 in 7 of the 29 and worse in 3."""
     from .pipeline import close_rivals
 
     rivals = close_rivals(corr)
@@ -239,8 +239,8 @@ def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = 
     and imply it: ``--fast`` is :data:`ilc.pipeline.FAST`, ``--coarse`` sets ``coarse_vertices``
     to :data:`ilc.pipeline.COARSE_VERTICES`, both together :data:`ilc.pipeline.COARSE_FAST`.
     ``--turbo`` names the default and wins over ``--fast`` and ``--coarse``. ``--one-way``
-    turns the reverse check off and ``--no-repair`` the symmetric swaps and the repair round,
-    in every case.
+    turns the reverse check off and ``--no-repair`` the symmetric swaps, the repair round and
+    turbo's second fit of the chosen map (``reorient_landmarks``), in every case.
     """
     from .pipeline import COARSE_FAST, COARSE_VERTICES, FAST, TURBO, PipelineConfig
 
@@ -249,6 +249,8 @@ def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = 
         config.relocate_swaps, config.repair_rounds = False, 0
     if pipeline_name(fast=fast, coarse=coarse, turbo=turbo, accurate=accurate) == "turbo":
         config = replace(config, **TURBO)
+        if no_repair:
+            config.reorient_landmarks = 0.0
     elif fast:
         config = replace(config, **(COARSE_FAST if coarse else FAST))
     elif coarse:
@@ -283,7 +285,8 @@ def match(
     render: Optional[Path] = typer.Option(None, "--render", help="Write a PNG: both shapes, matched landmarks, colours carried through the map."),
     html: Optional[Path] = typer.Option(None, "--html", help="Write a self-contained interactive HTML page."),
     no_repair: bool = typer.Option(
-        False, "--no-repair", help="Skip the symmetric-swap hypotheses and the repair round: faster, more limb swaps left."
+        False, "--no-repair", help="Skip the symmetric-swap hypotheses, the repair round and turbo's second fit of the chosen "
+        "map: faster, more limb swaps left."
     ),
     accurate: bool = typer.Option(
         False, "--accurate", help="Every choice at full resolution (the library's default PipelineConfig()): "
@@ -309,8 +312,9 @@ def match(
     turbo: bool = typer.Option(
         False, "--turbo", help="The default, named (wins over --fast and --coarse): copies of ~700 vertices that "
         "carry the full meshes' eigenpairs, no repair round, the reverse check only where the map scores "
-        "high or the choice was close: ~5x pyFM's speed (median of ten pairs: FAUST_r 5.7x, TOSCA_r 5.2x), "
-        "full lists FAUST_r 2.23 / TOSCA_r 3.22 (pyFM 6.62 / 5.21 on every third pair).",
+        "high or the choice was close, the chosen map fitted again with the landmarks' orientation: ~5x pyFM's "
+        "speed (median of ten pairs: FAUST_r 5.6x, TOSCA_r 5.2x), full lists FAUST_r 2.23 / TOSCA_r 3.01 "
+        "(pyFM 6.62 / 5.21 on every third pair).",
     ),
     energy: str = typer.Option(
         "auto", "--energy",

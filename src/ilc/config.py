@@ -27,6 +27,9 @@ COPY_SPECTRA = ("own", "fine")
 FINE_BASES = ("two_grid", "arpack")
 #: ``PipelineConfig.given_snap``
 GIVEN_SNAPS = ("surface", "nearest")
+#: ``PipelineConfig.reorient_keep`` and ``reorient_stage``
+REORIENT_KEEPS = ("lower", "always")
+REORIENT_STAGES = ("chosen", "contenders")
 ENERGY_KEYS = ("energy", "distortion", "flipped", "uncovered", "descriptor", "curvature")
 
 
@@ -337,6 +340,24 @@ class PipelineConfig:
     given, every third pair of the lists (``benchmarks/given_landmarks.py``): see the README,
     "Your own landmarks". The map's reported ``landmark_pairs`` are then the user's own source
     vertices with their images.
+    ``reorient_landmarks``: weight of each heat kernel map at the chosen landmarks in the 20x20
+    map's orientation term, in a second fit of the chosen hypothesis only (0: no second fit; the
+    WKS operators have weight 1, and the energies that choose among hypotheses see the WKS
+    operators alone). The second map is refined like the chosen one and kept where it scores lower
+    (``reorient_keep="lower"``; "always" keeps it regardless); ``reorient_stage="contenders"``
+    fits every refined contender again before the refined recheck instead (the choice can then
+    move). ``Correspondence.repairs`` says "reoriented" where the second map of the chosen
+    hypothesis was kept (stage "chosen"). Made for
+    turbo, whose TOSCA_r maps fail on the 20x20 fit of the right landmark set more than on the
+    choice: full lists with :data:`TURBO` (``--set reorient_landmarks=...``, against
+    ``benchmarks/results/*.turbo_close.jsonl``) at 1, "lower": FAUST_r 2.23 -> 2.23 (no map
+    changed by > 0.5), TOSCA_r 3.22 -> 3.01 (13 maps better by > 0.5, 3 worse; 83 of the 284 maps
+    reoriented, -0.84 on average on those; 31 -> 28 maps above 5); at 0.5 / 2 / 3: TOSCA_r 3.15 /
+    3.11 / 3.04 (FAUST_r 2.23 / 2.22 / 2.23); "always" at 1: 3.15 (14 better, 13 worse);
+    "contenders" at 1: 3.13 (16 better, 10 worse; the choice moved on 56 pairs). With the accurate
+    default on every fourth TOSCA_r pair (63 of them): 2.97 -> 2.96, 6 reoriented, none changed by
+    > 0.5, so the default leaves it off. ~0.02-0.03 s a pair on turbo's copies (one 20x20 fit, a
+    cheap map and a refinement; README, "The chosen map's second fit").
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -418,6 +439,9 @@ class PipelineConfig:
     reverse_below_product: float | None = None
     reverse_close_call: tuple | None = None
     refined_product_weights: dict | None = None
+    reorient_landmarks: float = 0.0
+    reorient_keep: str = "lower"
+    reorient_stage: str = "chosen"
     coarse_vertices: int | None = None
     coarse_factor: float = 1.5
     fine_k0: int = 50
@@ -478,7 +502,9 @@ COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark
 #: With the copies' own eigenpairs (``*.turbo.jsonl``): 2.58 / 4.07; :data:`COARSE_FAST` 1.73 / 3.30;
 #: pyFM 6.62 / 5.21 on every third pair. With the copies' own eigenpairs each cut put back alone
 #: (``*.turbo_rev / _c1000 / _repair.jsonl``): the reverse check 2.20 / 3.83, 1000-vertex copies
-#: 2.13 / 4.15, the repair round 2.73 / 4.12.
+#: 2.13 / 4.15, the repair round 2.73 / 4.12. Since 2026-12-24 with the chosen map's second fit
+#: (``reorient_landmarks``, ``*.turbo_reorient.jsonl``): FAUST_r 2.23, TOSCA_r 3.01; the figures
+#: above are without it.
 TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_below": 0.95, "reverse_below_product": 1e-4,
          "reverse_close_call": (0.05, 0.2), "repair_rounds": 0, "veto_depth": 3, "fine_steps": 1,
-         "refine_sampling": "grid", "copy_spectrum": "fine"}
+         "refine_sampling": "grid", "copy_spectrum": "fine", "reorient_landmarks": 1.0}

@@ -66,7 +66,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .config import (COARSE_FAST, COARSE_VERTICES, COPY_SPECTRA, ENERGY_KEYS, FAST, FINE_BASES, GIVEN_SNAPS, METHODS,
-                     POLISHES, PRODUCT_WEIGHTS, REFINE_SAMPLINGS, REVERSE_WEIGHTS, REVERSIBLE, TURBO, PipelineConfig)
+                     POLISHES, PRODUCT_WEIGHTS, REFINE_SAMPLINGS, REORIENT_KEEPS, REORIENT_STAGES, REVERSE_WEIGHTS,
+                     REVERSIBLE, TURBO, PipelineConfig)
 from .errors import InvalidArgumentError, InvalidShapeError
 from .matching import SYMMETRY_ASSIGNMENTS
 from .multires import (_copy_basis_is_start_only, _fine_basis_size, _fine_k, _fine_map,
@@ -80,7 +81,8 @@ __all__ = [
     "correspond", "Correspondence", "PipelineConfig", "Selection", "select_hypothesis", "refine_map",
     "reverse_check", "reversed_map", "reverse_skipped", "close_call", "close_rivals",
     "METHODS", "REVERSIBLE", "POLISHES", "REFINE_SAMPLINGS", "COPY_SPECTRA", "ENERGY_KEYS", "FINE_BASES",
-    "GIVEN_SNAPS", "PRODUCT_WEIGHTS", "REVERSE_WEIGHTS", "COARSE_VERTICES", "FAST", "COARSE_FAST", "TURBO",
+    "GIVEN_SNAPS", "REORIENT_KEEPS", "REORIENT_STAGES", "PRODUCT_WEIGHTS", "REVERSE_WEIGHTS", "COARSE_VERTICES",
+    "FAST", "COARSE_FAST", "TURBO",
     "coarse_copy", "decimated_copy", "wants_coarse_copy", "lift_map",
 ]
 
@@ -114,7 +116,8 @@ class Correspondence:
     timings : dict of float, seconds per stage
     repairs : list of str
         Repairs accepted after refinement, in order ("relocated", "swap 2-3", "swap all"):
-        the final map comes from the landmark set they describe (see ``repair_rounds``).
+        the final map comes from the landmark set they describe (see ``repair_rounds``);
+        "reoriented" first where the chosen map's second fit was kept (``reorient_landmarks``).
     energy_form : str
         The energy that chose the map: "sum" or "product" (configured, or switched to by
         ``product_gate``).
@@ -231,8 +234,13 @@ def _hkm(spec: _Spectrum, vertices: np.ndarray, cfg: PipelineConfig) -> np.ndarr
     return normalize_descriptors(d, spec.mass)
 
 
-def _init_fmap(target, source, st, ss, pairs, cfg: PipelineConfig, orient_cache: dict) -> np.ndarray:
-    """Functional map (k_init) from WKS, plus heat kernel maps at ``pairs`` (source, target)."""
+def _init_fmap(target, source, st, ss, pairs, cfg: PipelineConfig, orient_cache: dict,
+               orient_landmarks: float = 0.0) -> np.ndarray:
+    """Functional map (k_init) from WKS, plus heat kernel maps at ``pairs`` (source, target).
+
+    ``orient_landmarks`` > 0: the heat kernel maps' orientation operators join the WKS ones in
+    the orientation term, each with this weight (the WKS operators have weight 1).
+    """
     from .spectral.fmap import fit_functional_map, multiplicative_operators
     from .spectral.operators import spectral_orientation_operators
 
@@ -260,24 +268,41 @@ def _init_fmap(target, source, st, ss, pairs, cfg: PipelineConfig, orient_cache:
 
         h1, g1 = at(st, "target", pairs[:, 1])
         h2, g2 = at(ss, "source", pairs[:, 0])
+        landmark_hkm = (h1, h2)
         d1, d2 = np.hstack([d1, h1]), np.hstack([d2, h2])
         weights = np.concatenate([weights, np.full(h1.shape[1], cfg.landmark_weight)])
         if dcomm is not None:
             dcomm = (np.concatenate([dcomm[0], g1]), np.concatenate([dcomm[1], g2]))
-    ops = None
+    ops = orient_weights = None
     if cfg.w_orient > 0:
         if "wks" not in orient_cache:
             o1 = spectral_orientation_operators(target.vertices, target.faces, st.evecs[:, :k], st.wks)
             o2 = spectral_orientation_operators(source.vertices, source.faces, ss.evecs[:, :k], ss.wks)
             orient_cache["wks"] = (o1, o2)
         ops = orient_cache["wks"]
+        orient_weights = np.ones(st.wks.shape[1])
+        if orient_landmarks > 0 and pairs is not None and len(pairs):
+            h1, h2 = landmark_hkm
+            l1 = spectral_orientation_operators(target.vertices, target.faces, st.evecs[:, :k], h1)
+            l2 = spectral_orientation_operators(source.vertices, source.faces, ss.evecs[:, :k], h2)
+            ops = (np.concatenate([ops[0], l1]), np.concatenate([ops[1], l2]))
+            orient_weights = np.concatenate([orient_weights, np.full(h1.shape[1], orient_landmarks)])
     return fit_functional_map(
         d1, d2, st.evals, st.evecs, st.mass, ss.evals, ss.evecs, ss.mass, k, k,
         w_desc=1.0, w_lap=cfg.w_lap, w_dcomm=cfg.w_dcomm, w_orient=cfg.w_orient,
-        orient_ops=ops, desc_weights=weights,
-        orient_weights=np.ones(st.wks.shape[1]) if ops is not None else None,
+        orient_ops=ops, desc_weights=weights, orient_weights=orient_weights,
         dcomm_ops=dcomm,
     )
+
+
+def _cheap_map(source: Shape, C, st: _Spectrum, ss: _Spectrum, seed: int, cfg: PipelineConfig):
+    """The verification's map of a 20x20 map: sampled ZoomOut to ``k_verify`` (Euclidean
+    farthest-point samples where ``verify_fps``, else a seeded random draw)."""
+    from .spectral.refine import fast_zoomout
+
+    samples = _refine_samples(source, cfg.verify_samples, seed) if cfg.verify_fps else None
+    return fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_verify, step=cfg.zoomout_step,
+                        n_samples=cfg.verify_samples, seed=seed, samples=samples)
 
 
 def _ranking(name: str, energy: dict, cfg: PipelineConfig, cheap: bool = False) -> float:
@@ -408,7 +433,6 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
     See :func:`correspond` for the parameters.
     """
     from .matching import match_landmarks, self_symmetry, swap_by_symmetry
-    from .spectral.refine import fast_zoomout
     from .verify import DistortionProbe
 
     cfg = config or PipelineConfig()
@@ -467,10 +491,7 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
             # The cheap map, also where there is nothing to verify: a single hypothesis
             # ("none", "rank", given pairs) is refined from the same map as that hypothesis
             # among auto's candidates, so landmarks="none" returns exactly auto's "none" map.
-            # Euclidean farthest-point samples (verify_fps) or a seeded random draw.
-            samples = _refine_samples(source, cfg.verify_samples, seed) if cfg.verify_fps else None
-            C, p2p = fast_zoomout(C, st.evecs, ss.evecs, None, cfg.k_verify, step=cfg.zoomout_step,
-                                  n_samples=cfg.verify_samples, seed=seed, samples=samples)
+            C, p2p = _cheap_map(source, C, st, ss, seed, cfg)
             if not verify:
                 nan = float("nan")
                 return {"name": name, "pairs": pairs, "C": C, "p2p": p2p, "energy": nan, "distortion": nan,
@@ -718,6 +739,33 @@ def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineC
     return C, p2p, energy, accepted
 
 
+def _reorients(cfg: PipelineConfig, hypothesis: dict, method: str) -> bool:
+    """Whether :func:`_reorient` runs on ``hypothesis`` (it needs landmark pairs)."""
+    pairs = hypothesis["pairs"]
+    return cfg.reorient_landmarks > 0 and pairs is not None and len(pairs) > 0 \
+        and method in ("zoomout", "fast_zoomout", "icp")
+
+
+def _reorient(source, target, selection, C, p2p, chosen, run, probe, seed: int, cfg: PipelineConfig):
+    """The chosen hypothesis's map fitted again with its landmarks' orientation operators.
+
+    The 20x20 map of the chosen landmark pairs is fitted again with the heat kernel maps at the
+    landmarks in the orientation term too (weight ``reorient_landmarks`` each) and refined like
+    the chosen map. Only the chosen map is fitted again: the choice among hypotheses stays what
+    the energies with the WKS operators alone made it. ``reorient_keep`` "always" keeps the new
+    map, "lower" only where it scores lower. Returns (C, p2p, energy of the new map or None).
+    """
+    st, ss = selection.spectra
+    C0 = _init_fmap(target, source, st, ss, chosen["pairs"], cfg, selection.operators,
+                    orient_landmarks=cfg.reorient_landmarks)
+    C_r, p2p_r = run(_cheap_map(source, C0, st, ss, seed, cfg)[0], chosen["pairs"])
+    e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
+    lower = _ranking(chosen["name"], e, cfg) < _ranking(chosen["name"], chosen["energy"], cfg)
+    if cfg.reorient_keep == "always" or lower:
+        return C_r, p2p_r, e
+    return C, p2p, None
+
+
 def _polish(source: Shape, target: Shape, C, method: str, source_mass, seed: int, cfg: PipelineConfig):
     """The chosen map's ZoomOut continued from ``C`` (k_final) to ``k_polish`` eigenfunctions
     (sampled like the refinement; fully only for "zoomout" with ``sampled_refine`` off)."""
@@ -807,6 +855,10 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             def refined(r):
                 C_r, p2p_r = run(r["C"], r["pairs"])
                 e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
+                if cfg.reorient_stage == "contenders" and _reorients(cfg, r, method):
+                    C_r, p2p_r, e2 = _reorient(source, target, selection, C_r, p2p_r, {**r, "energy": e}, run,
+                                               probe, seed, cfg)
+                    e = e2 or e
                 return C_r, p2p_r, e, r, _ranking(r["name"], e, cfg)
 
             done, deep = [], []
@@ -838,14 +890,21 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             # the user gets a ground-truth-free quality figure for every map
             chosen["energy"] = _energy(source, target, p2p, probe, selection.descriptors, cfg)
     repairs: list[str] = []
+    if _reorients(cfg, chosen, method) and not (cfg.reorient_stage == "contenders" and rivals):
+        with timer("refine"):
+            C, p2p, reoriented = _reorient(source, target, selection, C, p2p, chosen, run, probe, seed, cfg)
+            if reoriented is not None:
+                chosen = {**chosen, "energy": reoriented}
+                repairs.append("reoriented")
     if cfg.repair_rounds > 0 and selection.source_candidates is not None and method in ("zoomout", "fast_zoomout", "icp"):
         with timer("repair"):
-            C, p2p, repaired_energy, repairs = _repair(
+            C, p2p, repaired_energy, repaired = _repair(
                 source, target, selection, C, p2p, _ranking(chosen["name"], chosen["energy"], cfg),
                 run, probe, cfg,
             )
-            if repairs:
+            if repaired:
                 chosen["energy"] = repaired_energy
+                repairs += repaired
     if cfg.distortion_veto is not None and rivals:
         with timer("refine"):
             # after the repair: a map the repair can fix (one limb pair exchanged) is fixed
@@ -1117,6 +1176,13 @@ def correspond(
         raise InvalidArgumentError(f"refine_sampling must be one of {', '.join(REFINE_SAMPLINGS)}, got {cfg.refine_sampling!r}")
     if cfg.given_snap not in GIVEN_SNAPS:
         raise InvalidArgumentError(f"given_snap must be one of {', '.join(GIVEN_SNAPS)}, got {cfg.given_snap!r}")
+    if cfg.reorient_keep not in REORIENT_KEEPS:
+        raise InvalidArgumentError(f"reorient_keep must be one of {', '.join(REORIENT_KEEPS)}, got {cfg.reorient_keep!r}")
+    if cfg.reorient_stage not in REORIENT_STAGES:
+        raise InvalidArgumentError(f"reorient_stage must be one of {', '.join(REORIENT_STAGES)}, "
+                                   f"got {cfg.reorient_stage!r}")
+    if not cfg.reorient_landmarks >= 0:
+        raise InvalidArgumentError(f"reorient_landmarks must be >= 0, got {cfg.reorient_landmarks!r}")
     if cfg.copy_spectrum not in COPY_SPECTRA:
         raise InvalidArgumentError(f"copy_spectrum must be one of {', '.join(COPY_SPECTRA)}, got {cfg.copy_spectrum!r}")
     if method not in METHODS:
