@@ -206,7 +206,8 @@ def test_reoriented_fit_mends_the_chosen_map_and_keeps_the_choice(tosca, tmp_pat
     """TOSCA_r horse15 -> horse17 with turbo: the chosen landmark set's map fitted again with the
     landmarks' heat kernel maps in the orientation term (``reorient_landmarks``) scores lower and
     is kept; the hypothesis stays the same (measured 5.27 -> 2.41 x100, full lists
-    ``benchmarks/results/*.turbo_reorient.jsonl``)."""
+    ``benchmarks/results/*.turbo_reorient_product.jsonl``). A product-form pair: with
+    ``reorient_forms=["sum"]`` the second fit is not made."""
     from ilc.pipeline import TURBO
 
     a, b = tosca.shape("horse15"), tosca.shape("horse17")
@@ -217,10 +218,15 @@ def test_reoriented_fit_mends_the_chosen_map_and_keeps_the_choice(tosca, tmp_pat
     plain = correspond(a, b, config=replace(cfg, reorient_landmarks=0.0))
     corr = correspond(a, b, config=cfg)
     assert "reoriented" in corr.repairs and "reoriented" not in plain.repairs
-    assert corr.hypothesis == plain.hypothesis
+    assert corr.hypothesis == plain.hypothesis and corr.energy_form == "product"
     assert error(plain) > 4.0 and error(corr) < 3.5
+    assert corr.score < plain.score
+    sum_only = correspond(a, b, config=replace(cfg, reorient_forms=("sum",)))
+    assert np.array_equal(sum_only.point_map, plain.point_map)
     with pytest.raises(InvalidArgumentError, match="reorient_keep"):
         correspond(a, b, config=replace(cfg, reorient_keep="sometimes"))
+    with pytest.raises(InvalidArgumentError, match="reorient_forms"):
+        correspond(a, b, config=replace(cfg, reorient_forms="product"))
 
 
 def test_coarse_copy_is_kept_and_skipped_where_it_cannot_help(example, sphere_shape, monkeypatch):

@@ -346,8 +346,10 @@ class PipelineConfig:
     operators alone). The second map is refined like the chosen one and kept where it scores lower
     (``reorient_keep="lower"``; "always" keeps it regardless); ``reorient_stage="contenders"``
     fits every refined contender again before the refined recheck instead (the choice can then
-    move). ``Correspondence.repairs`` says "reoriented" where the second map of the chosen
-    hypothesis was kept (stage "chosen"). Made for
+    move). ``reorient_forms``: the energy forms of the pairs it runs on (the refined maps' form,
+    ``energy_form`` or the product gate's switch); it always runs on given and rank-order pairs
+    (one hypothesis, nothing verified, no form chosen). ``Correspondence.repairs`` says "reoriented"
+    where the second map of the chosen hypothesis was kept (stage "chosen"). Made for
     turbo, whose TOSCA_r maps fail on the 20x20 fit of the right landmark set more than on the
     choice: full lists with :data:`TURBO` (``--set reorient_landmarks=...``, against
     ``benchmarks/results/*.turbo_close.jsonl``) at 1, "lower": FAUST_r 2.23 -> 2.23 (no map
@@ -357,7 +359,11 @@ class PipelineConfig:
     "contenders" at 1: 3.13 (16 better, 10 worse; the choice moved on 56 pairs). With the accurate
     default on every fourth TOSCA_r pair (63 of them): 2.97 -> 2.96, 6 reoriented, none changed by
     > 0.5, so the default leaves it off. ~0.02-0.03 s a pair on turbo's copies (one 20x20 fit, a
-    cheap map and a refinement; README, "The chosen map's second fit").
+    cheap map and a refinement; README, "The chosen map's second fit"). On the sum-form pairs it
+    changed nothing (35 FAUST_r maps took the second fit, +0.00 on average; 20 TOSCA_r, one of the
+    three made worse), so :data:`TURBO` runs it on the product-form pairs only
+    (``reorient_forms=["product"]``, ``*.turbo_reorient_product.jsonl``): FAUST_r 2.23, TOSCA_r
+    2.98 (against 3.01 on both forms; 7 / 63 maps took it).
     ``verify_fps``: farthest-point instead of random samples in the verification
     ZoomOut (measured on the full lists without the none prior: 4.12 / 4.14 against
     3.88 / 4.20, so off).
@@ -442,6 +448,7 @@ class PipelineConfig:
     reorient_landmarks: float = 0.0
     reorient_keep: str = "lower"
     reorient_stage: str = "chosen"
+    reorient_forms: tuple = ("sum", "product")
     coarse_vertices: int | None = None
     coarse_factor: float = 1.5
     fine_k0: int = 50
@@ -503,8 +510,9 @@ COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark
 #: pyFM 6.62 / 5.21 on every third pair. With the copies' own eigenpairs each cut put back alone
 #: (``*.turbo_rev / _c1000 / _repair.jsonl``): the reverse check 2.20 / 3.83, 1000-vertex copies
 #: 2.13 / 4.15, the repair round 2.73 / 4.12. Since 2026-12-24 with the chosen map's second fit
-#: (``reorient_landmarks``, ``*.turbo_reorient.jsonl``): FAUST_r 2.23, TOSCA_r 3.01; the figures
-#: above are without it.
+#: on the product-form pairs (``reorient_landmarks``, ``reorient_forms``,
+#: ``*.turbo_reorient_product.jsonl``): FAUST_r 2.23, TOSCA_r 2.98; the figures above are without it.
 TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_below": 0.95, "reverse_below_product": 1e-4,
          "reverse_close_call": (0.05, 0.2), "repair_rounds": 0, "veto_depth": 3, "fine_steps": 1,
-         "refine_sampling": "grid", "copy_spectrum": "fine", "reorient_landmarks": 1.0}
+         "refine_sampling": "grid", "copy_spectrum": "fine", "reorient_landmarks": 1.0,
+         "reorient_forms": ("product",)}

@@ -739,11 +739,14 @@ def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineC
     return C, p2p, energy, accepted
 
 
-def _reorients(cfg: PipelineConfig, hypothesis: dict, method: str) -> bool:
-    """Whether :func:`_reorient` runs on ``hypothesis`` (it needs landmark pairs)."""
+def _reorients(cfg: PipelineConfig, selection: Selection, hypothesis: dict, method: str) -> bool:
+    """Whether :func:`_reorient` runs on ``hypothesis`` (it needs landmark pairs): in the energy
+    forms ``reorient_forms`` (the refined maps' form: the product gate may have switched the
+    pair), and always where nothing was verified (given or rank-order pairs: no form was chosen)."""
     pairs = hypothesis["pairs"]
+    verified = len(selection.hypotheses) > 1
     return cfg.reorient_landmarks > 0 and pairs is not None and len(pairs) > 0 \
-        and method in ("zoomout", "fast_zoomout", "icp")
+        and method in ("zoomout", "fast_zoomout", "icp") and (cfg.energy_form in cfg.reorient_forms or not verified)
 
 
 def _reorient(source, target, selection, C, p2p, chosen, run, probe, seed: int, cfg: PipelineConfig):
@@ -855,7 +858,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             def refined(r):
                 C_r, p2p_r = run(r["C"], r["pairs"])
                 e = _energy(source, target, p2p_r, probe, selection.descriptors, cfg)
-                if cfg.reorient_stage == "contenders" and _reorients(cfg, r, method):
+                if cfg.reorient_stage == "contenders" and _reorients(cfg, selection, r, method):
                     C_r, p2p_r, e2 = _reorient(source, target, selection, C_r, p2p_r, {**r, "energy": e}, run,
                                                probe, seed, cfg)
                     e = e2 or e
@@ -890,7 +893,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             # the user gets a ground-truth-free quality figure for every map
             chosen["energy"] = _energy(source, target, p2p, probe, selection.descriptors, cfg)
     repairs: list[str] = []
-    if _reorients(cfg, chosen, method) and not (cfg.reorient_stage == "contenders" and rivals):
+    if _reorients(cfg, selection, chosen, method) and not (cfg.reorient_stage == "contenders" and rivals):
         with timer("refine"):
             C, p2p, reoriented = _reorient(source, target, selection, C, p2p, chosen, run, probe, seed, cfg)
             if reoriented is not None:
@@ -1181,6 +1184,8 @@ def correspond(
     if cfg.reorient_stage not in REORIENT_STAGES:
         raise InvalidArgumentError(f"reorient_stage must be one of {', '.join(REORIENT_STAGES)}, "
                                    f"got {cfg.reorient_stage!r}")
+    if isinstance(cfg.reorient_forms, str) or not set(cfg.reorient_forms) <= {"sum", "product"}:
+        raise InvalidArgumentError(f"reorient_forms must be a list of 'sum' and/or 'product', got {cfg.reorient_forms!r}")
     if not cfg.reorient_landmarks >= 0:
         raise InvalidArgumentError(f"reorient_landmarks must be >= 0, got {cfg.reorient_landmarks!r}")
     if cfg.copy_spectrum not in COPY_SPECTRA:
