@@ -739,6 +739,11 @@ def _repair(source, target, selection, C, p2p, score, run, probe, cfg: PipelineC
     return C, p2p, energy, accepted
 
 
+#: the refinements that refit a 20x20 map and refine it again (the repair round, the second fit);
+#: "fmap" keeps the cheap map and "hkm" does not use the functional map
+_REFITTING = ("zoomout", "fast_zoomout", "icp")
+
+
 def _reorients(cfg: PipelineConfig, selection: Selection, hypothesis: dict, method: str) -> bool:
     """Whether :func:`_reorient` runs on ``hypothesis`` (it needs landmark pairs): in the energy
     forms ``reorient_forms`` (the refined maps' form: the product gate may have switched the
@@ -746,7 +751,7 @@ def _reorients(cfg: PipelineConfig, selection: Selection, hypothesis: dict, meth
     pairs = hypothesis["pairs"]
     verified = len(selection.hypotheses) > 1
     return cfg.reorient_landmarks > 0 and pairs is not None and len(pairs) > 0 \
-        and method in ("zoomout", "fast_zoomout", "icp") and (cfg.energy_form in cfg.reorient_forms or not verified)
+        and method in _REFITTING and (cfg.energy_form in cfg.reorient_forms or not verified)
 
 
 def _reorient(source, target, selection, C, p2p, chosen, run, probe, seed: int, cfg: PipelineConfig):
@@ -861,7 +866,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 if cfg.reorient_stage == "contenders" and _reorients(cfg, selection, r, method):
                     C_r, p2p_r, e2 = _reorient(source, target, selection, C_r, p2p_r, {**r, "energy": e}, run,
                                                probe, seed, cfg)
-                    e = e2 or e
+                    e = e2 if e2 is not None else e
                 return C_r, p2p_r, e, r, _ranking(r["name"], e, cfg)
 
             done, deep = [], []
@@ -899,7 +904,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             if reoriented is not None:
                 chosen = {**chosen, "energy": reoriented}
                 repairs.append("reoriented")
-    if cfg.repair_rounds > 0 and selection.source_candidates is not None and method in ("zoomout", "fast_zoomout", "icp"):
+    if cfg.repair_rounds > 0 and selection.source_candidates is not None and method in _REFITTING:
         with timer("repair"):
             C, p2p, repaired_energy, repaired = _repair(
                 source, target, selection, C, p2p, _ranking(chosen["name"], chosen["energy"], cfg),
