@@ -71,7 +71,8 @@ def run_pyfm(mesh_target, mesh_source, landmarks=None):
 def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES, overrides=None, refines=REFINES):
     from ilc.evaluation import GroundTruthDistances, is_flipped, landmark_pair_correct, map_error
     from ilc.multires import _fine_map, _snap, coarse_copy, lift_map
-    from ilc.pipeline import REVERSIBLE, PipelineConfig, refine_map, reverse_check, reverse_skipped, select_hypothesis
+    from ilc.pipeline import (REVERSIBLE, PipelineConfig, refine_map, reverse_check, reverse_skipped,
+                              select_hypothesis, smoothed_map)
 
     sa, sb = col.shape(a), col.shape(b)
     vts_a, vts_b = col.correspondence(a), col.correspondence(b)
@@ -97,10 +98,11 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
     sa_run, sb_run = (ca, cb) if multires else (sa, sb)  # the shapes the pipeline runs on
 
     def fine(p2p, refine):
-        """A map between the shapes the pipeline ran on, on the full meshes (refined for the final maps)."""
-        if not multires:
-            return p2p
-        return np.asarray(_fine_map(sa, sb, ca, cb, p2p, refine, 0, cfg)[1])
+        """A final map of the shapes the pipeline ran on, on the full meshes (refined there where
+        the pipeline ran on copies), smoothed as :func:`ilc.correspond` smooths it."""
+        if multires:
+            p2p = np.asarray(_fine_map(sa, sb, ca, cb, p2p, refine, 0, cfg)[1])
+        return smoothed_map(sa, sb, p2p, cfg)
 
     for mode in modes:
         t0 = time.perf_counter()
@@ -151,8 +153,9 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
                 sel_r = None if reverse_skipped(corr, cfg) else reverse_selection()
                 corr = reverse_check(sa_run, sb_run, sel, corr, refine, 0, cfg, reverse_selection=sel_r)
             final_map = fine(corr.point_map, refine)
-            if multires and len(corr.landmark_pairs):
-                src = _snap(sa, ca, corr.landmark_pairs[:, 0], cfg.facing_neighbors)
+            if len(corr.landmark_pairs):
+                src = _snap(sa, ca, corr.landmark_pairs[:, 0], cfg.facing_neighbors) if multires \
+                    else corr.landmark_pairs[:, 0]
                 corr = replace(corr, landmark_pairs=np.stack([src, final_map[src]], axis=1))
             dt = t_sel + t_rsel + time.perf_counter() - t1
             ex = dict(extra)

@@ -273,6 +273,8 @@ def test_match_config_combines_the_speed_options():
     assert all(getattr(both, k) == v for k, v in COARSE_FAST.items())
     assert both.reverse_check and both.coarse_vertices < COARSE_VERTICES and both.repair_rounds == 0
     assert match_config(coarse=True).coarse_vertices == COARSE_VERTICES
+    assert match_config(no_smooth=True).smooth_iterations == 0 < match_config().smooth_iterations
+    assert match_config(accurate=True, no_smooth=True) == PipelineConfig(smooth_iterations=0)
     assert not match_config(fast=True, coarse=True, one_way=True).reverse_check
     assert match_config(coarse=True).reverse_check and match_config(coarse=True).k_polish == PipelineConfig().k_polish
 

@@ -106,7 +106,7 @@ def test_turbo_chooses_on_small_copies_and_stays_accurate(example, auto, tmp_pat
     """``TURBO``: copies of ~700 vertices with the full meshes' eigenpairs, the reverse check only
     where the forward map scores high, no repair round, one subspace step for the full meshes'
     bases, grid samples for the fine ZoomOut; the map is on the full meshes and close to the default's on this pair (measured 1.24 against
-    1.31; 1.26 with the copies' own eigenpairs)."""
+    1.31 before the final smoothing, 1.27 unsmoothed and 1.23 smoothed since the second fit; 1.26 with the copies' own eigenpairs)."""
     from ilc.pipeline import TURBO, decimated_copy, reverse_skipped
 
     col, a, b = example
@@ -134,6 +134,30 @@ def test_turbo_chooses_on_small_copies_and_stays_accurate(example, auto, tmp_pat
     assert given.hypothesis == "given" and given.resolution == corr.resolution
     assert _map_error(col, given.point_map, d) < 3.0
     assert np.array_equal(given.landmark_pairs[:, 0], corr.landmark_pairs[: len(given.landmark_pairs), 0])
+
+
+def test_final_map_is_smoothed_after_every_choice(example, tmp_path_factory):
+    """``smooth_iterations``: the returned map is the unsmoothed pipeline's map smoothed
+    (:func:`ilc.smoothing.smooth_point_map`), every choice and the energy the same, the landmark
+    pairs' images read off the smoothed map, and the error lower (turbo, the shipped pair:
+    measured 1.27 -> 1.23); a negative count is refused."""
+    from ilc.pipeline import TURBO, smoothed_map
+    from ilc.smoothing import smooth_point_map
+
+    col, a, b = example
+    raw = correspond(a, b, config=PipelineConfig(**TURBO, smooth_iterations=0))
+    corr = correspond(a, b, config=PipelineConfig(**TURBO))
+    assert np.array_equal(corr.point_map, smooth_point_map(a, b, raw.point_map, 20))
+    assert np.array_equal(corr.point_map, smoothed_map(a, b, raw.point_map, PipelineConfig(**TURBO)))
+    assert not np.array_equal(corr.point_map, raw.point_map)
+    assert corr.hypothesis == raw.hypothesis and corr.energy == raw.energy and np.array_equal(corr.fmap, raw.fmap)
+    assert np.array_equal(corr.landmark_pairs[:, 0], raw.landmark_pairs[:, 0])
+    assert np.array_equal(corr.landmark_pairs[:, 1], corr.point_map[corr.landmark_pairs[:, 0]])
+    assert "smooth" in corr.timings
+    d = tmp_path_factory.mktemp("gts")
+    assert _map_error(col, corr.point_map, d) < _map_error(col, raw.point_map, d)
+    with pytest.raises(InvalidArgumentError):
+        correspond(a, b, config=PipelineConfig(**TURBO, smooth_iterations=-1))
 
 
 def _hairpin(step: float = 0.02, width: float = 0.2, radius: float = 0.05):

@@ -7,6 +7,7 @@ from .landmarks import Landmarks, ordered_landmarks
 from .matching import LandmarkMatch, match_landmarks
 from .pipeline import Correspondence, PipelineConfig, correspond
 from .shape import Shape
+from .smoothing import smooth_point_map
 
 __version__ = "0.1.0"
 
@@ -30,4 +31,5 @@ __all__ = [
     "karcher_means",
     "log_map",
     "ordered_landmarks",
+    "smooth_point_map",
 ]

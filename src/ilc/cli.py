@@ -229,7 +229,7 @@ def landmarks(
 
 
 def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = False, one_way: bool = False,
-                 coarse: bool = False, turbo: bool = False, accurate: bool = False):
+                 coarse: bool = False, turbo: bool = False, accurate: bool = False, no_smooth: bool = False):
     """The :class:`ilc.pipeline.PipelineConfig` of ``ilc match`` with these options.
 
     Without options: :data:`ilc.pipeline.TURBO`, the most accurate setting that is at least 5x
@@ -240,7 +240,8 @@ def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = 
     to :data:`ilc.pipeline.COARSE_VERTICES`, both together :data:`ilc.pipeline.COARSE_FAST`.
     ``--turbo`` names the default and wins over ``--fast`` and ``--coarse``. ``--one-way``
     turns the reverse check off and ``--no-repair`` the symmetric swaps, the repair round and
-    turbo's second fit of the chosen map (``reorient_landmarks``), in every case.
+    turbo's second fit of the chosen map (``reorient_landmarks``), in every case; ``--no-smooth``
+    the final map's smoothing (``smooth_iterations``).
     """
     from .pipeline import COARSE_FAST, COARSE_VERTICES, FAST, TURBO, PipelineConfig
 
@@ -257,6 +258,8 @@ def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = 
         config.coarse_vertices = COARSE_VERTICES
     if one_way:
         config.reverse_check = False
+    if no_smooth:
+        config.smooth_iterations = 0
     return config
 
 
@@ -288,9 +291,14 @@ def match(
         False, "--no-repair", help="Skip the symmetric-swap hypotheses, the repair round and turbo's second fit of the chosen "
         "map: faster, more limb swaps left."
     ),
+    no_smooth: bool = typer.Option(
+        False, "--no-smooth", help="Return the map as the spectral nearest neighbours give it, without the final "
+        "smoothing (which moves each image at most a few edges; with turbo it lowered the error of every TOSCA_r map)."
+    ),
     accurate: bool = typer.Option(
         False, "--accurate", help="Every choice at full resolution (the library's default PipelineConfig()): "
-        "the most accurate setting (full lists FAUST_r 1.76 / TOSCA_r 2.49 against the default's 2.23 / 3.22), "
+        "the most accurate setting (full lists FAUST_r 1.76 / TOSCA_r 2.49 before the smoothing, against the "
+        "default's 2.18 / 2.90), "
         "about 7-14 s on a 5k pair, slower than pyFM (0.7x its speed).",
     ),
     fast: bool = typer.Option(
@@ -357,7 +365,7 @@ def match(
         if energy not in ("auto", "sum", "product"):
             _fail(f"unknown energy '{energy}' (choose from auto, sum, product)")
         config = match_config(energy, no_repair=no_repair, fast=fast, one_way=one_way, coarse=coarse, turbo=turbo,
-                              accurate=accurate)
+                              accurate=accurate, no_smooth=no_smooth)
         corr = correspond(source, target, method=method, landmarks=lm, seed=seed, config=config)
         prog.close()
         point_map = target.input_index[corr.point_map]

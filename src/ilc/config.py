@@ -340,6 +340,13 @@ class PipelineConfig:
     given, every third pair of the lists (``benchmarks/given_landmarks.py``): see the README,
     "Your own landmarks". The map's reported ``landmark_pairs`` are then the user's own source
     vertices with their images.
+    ``smooth_iterations``: the final map, every method, goes through at most this many steps of
+    :func:`ilc.smoothing.smooth_point_map` on the full meshes (each image moved to the target
+    vertex, among its own and its neighbours, nearest to the cotangent-weighted mean of its
+    source neighbours' images; it stops when the moves stall). It removes the vertex-scale jitter
+    of spectral nearest neighbours; it runs after every choice, so it cannot change which map is
+    returned, and ``Correspondence.energy`` and ``score`` stay those of the map before it.
+    0: off. Measured: see the README, "Smoothing the final map".
     ``reorient_landmarks``: weight of each heat kernel map at the chosen landmarks in the 20x20
     map's orientation term, in a second fit of the chosen hypothesis only (0: no second fit; the
     WKS operators have weight 1, and the energies that choose among hypotheses see the WKS
@@ -458,6 +465,7 @@ class PipelineConfig:
     copy_spectrum: str = "own"
     facing_neighbors: bool = False
     given_snap: str = "surface"
+    smooth_iterations: int = 20
 
 
 #: ``coarse_vertices`` of ``ilc match --coarse`` (the benchmarked size of the decimated copies)
@@ -512,6 +520,8 @@ COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark
 #: 2.13 / 4.15, the repair round 2.73 / 4.12. Since 2026-12-24 with the chosen map's second fit
 #: on the product-form pairs (``reorient_landmarks``, ``reorient_forms``,
 #: ``*.turbo_reorient_product.jsonl``): FAUST_r 2.23, TOSCA_r 2.98; the figures above are without it.
+#: With the final map's smoothing too (``smooth_iterations``, every pipeline; ``*.turbo_smooth.jsonl``):
+#: FAUST_r 2.18, TOSCA_r 2.90.
 TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_below": 0.95, "reverse_below_product": 1e-4,
          "reverse_close_call": (0.05, 0.2), "repair_rounds": 0, "veto_depth": 3, "fine_steps": 1,
          "refine_sampling": "grid", "copy_spectrum": "fine", "reorient_landmarks": 1.0,

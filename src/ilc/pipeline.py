@@ -78,7 +78,7 @@ from .shape import Shape
 #: the public names; the settings (:mod:`ilc.config`) and the copies (:mod:`ilc.multires`) are
 #: importable from here as before
 __all__ = [
-    "correspond", "Correspondence", "PipelineConfig", "Selection", "select_hypothesis", "refine_map",
+    "correspond", "Correspondence", "PipelineConfig", "Selection", "select_hypothesis", "refine_map", "smoothed_map",
     "reverse_check", "reversed_map", "reverse_skipped", "close_call", "close_rivals",
     "METHODS", "REVERSIBLE", "POLISHES", "REFINE_SAMPLINGS", "COPY_SPECTRA", "ENERGY_KEYS", "FINE_BASES",
     "GIVEN_SNAPS", "REORIENT_KEEPS", "REORIENT_STAGES", "PRODUCT_WEIGHTS", "REVERSE_WEIGHTS", "COARSE_VERTICES",
@@ -93,7 +93,7 @@ class Correspondence:
     Attributes
     ----------
     point_map : (n_source,) int64
-        Target vertex of each source vertex.
+        Target vertex of each source vertex (smoothed last, ``PipelineConfig.smooth_iterations``).
     fmap : (k_source, k_target) float64
         Functional map taking target functions (coefficients in the target's
         first k eigenfunctions) to source functions: ``f_target o T`` has
@@ -1164,7 +1164,8 @@ def correspond(
     Correspondence
         For the ZoomOut methods on meshes larger than ``coarse_factor * coarse_vertices``,
         the map is chosen on decimated copies and refined on the full meshes
-        (``Correspondence.resolution``).
+        (``Correspondence.resolution``). The point map is smoothed last
+        (:func:`smoothed_map`); ``fmap``, ``energy`` and ``score`` are those of the map before.
 
     Raises
     ------
@@ -1180,6 +1181,8 @@ def correspond(
         raise InvalidArgumentError(f"fine_basis must be one of {', '.join(FINE_BASES)}, got {cfg.fine_basis!r}")
     if not isinstance(cfg.fine_steps, (int, np.integer)) or cfg.fine_steps < 1:
         raise InvalidArgumentError(f"fine_steps must be a whole number >= 1, got {cfg.fine_steps!r}")
+    if not isinstance(cfg.smooth_iterations, (int, np.integer)) or cfg.smooth_iterations < 0:
+        raise InvalidArgumentError(f"smooth_iterations must be a whole number >= 0, got {cfg.smooth_iterations!r}")
     if cfg.refine_sampling not in REFINE_SAMPLINGS:
         raise InvalidArgumentError(f"refine_sampling must be one of {', '.join(REFINE_SAMPLINGS)}, got {cfg.refine_sampling!r}")
     if cfg.given_snap not in GIVEN_SNAPS:
@@ -1235,9 +1238,34 @@ def correspond(
                     lp = np.stack([src, point_map[src]], axis=1)
                 else:
                     lp = np.zeros((0, 2), np.int64)
+            point_map, lp = _smooth_final(source, target, point_map, lp, cfg, timer)
             return replace(corr, point_map=point_map, fmap=C, landmark_pairs=lp, timings=dict(timer.t),
                            resolution=(cs.n_vertices, ct.n_vertices), alternative_maps=[])
-    return _correspond(source, target, method, landmarks, seed, cfg, timer)
+    corr = _correspond(source, target, method, landmarks, seed, cfg, timer)
+    point_map, lp = _smooth_final(source, target, corr.point_map, corr.landmark_pairs, cfg, timer)
+    return replace(corr, point_map=point_map, landmark_pairs=lp, timings=dict(timer.t))
+
+
+def _smooth_final(source: Shape, target: Shape, point_map, landmark_pairs, cfg: PipelineConfig, timer):
+    """Step 10: the final map smoothed (:func:`smoothed_map`), and the landmark pairs' images
+    read off it; both as given where ``smooth_iterations`` is 0."""
+    if cfg.smooth_iterations == 0:
+        return point_map, landmark_pairs
+    with timer("smooth"):
+        point_map = smoothed_map(source, target, point_map, cfg)
+    if len(landmark_pairs):
+        landmark_pairs = np.stack([landmark_pairs[:, 0], point_map[landmark_pairs[:, 0]]], axis=1)
+    return point_map, landmark_pairs
+
+
+def smoothed_map(source: Shape, target: Shape, point_map, config: PipelineConfig | None = None) -> np.ndarray:
+    """The last step of :func:`correspond`: ``point_map`` (source -> target, full meshes) after
+    ``smooth_iterations`` steps of :func:`ilc.smoothing.smooth_point_map` (unchanged where 0).
+    For callers that run the steps themselves (the benchmarks)."""
+    from .smoothing import smooth_point_map
+
+    cfg = config or PipelineConfig()
+    return smooth_point_map(source, target, point_map, cfg.smooth_iterations)
 
 
 def _correspond(source: Shape, target: Shape, method: str, landmarks, seed: int, cfg: PipelineConfig,
