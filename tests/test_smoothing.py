@@ -54,3 +54,7 @@ def test_bad_maps_are_refused(body):
         smooth_point_map(body, body, np.full(n, n))
     with pytest.raises(InvalidArgumentError):
         smooth_point_map(body, body, np.arange(n), iterations=-1)
+    with pytest.raises(InvalidArgumentError):  # indices, not positions: no silent rounding
+        smooth_point_map(body, body, np.arange(n) + 0.5)
+    with pytest.raises(InvalidArgumentError):
+        smooth_point_map(body, body, np.arange(n), iterations=2.5)

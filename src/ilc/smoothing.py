@@ -26,8 +26,9 @@ from .shape import Shape
 __all__ = ["smooth_point_map", "STALL_SHARE"]
 
 #: :func:`smooth_point_map` stops after a step that moves more than this share of the images the
-#: step before moved (measured on TOSCA_r cat0 -> cat1: 1615, 1225, 988, ... 675, 669, 667, 664,
-#: 664, ...: the last ~660 swing between two vertices each step, the error with them)
+#: step before moved (measured on turbo's TOSCA_r cat0 -> cat1 map, images moved per step: 1615,
+#: 1225, 988, ... 675, 669, 667, 664, 664, ...: the last ~660 swing between two vertices each step,
+#: and the error swings with them, 1.971 / 1.982 x100)
 STALL_SHARE = 0.95
 
 
@@ -52,13 +53,14 @@ def smooth_point_map(source: Shape, target: Shape, point_map, iterations: int = 
     -------
     (n_source,) int64
     """
-    q = np.asarray(point_map, dtype=np.int64)
-    if q.shape != (source.n_vertices,) or (len(q) and (q.min() < 0 or q.max() >= target.n_vertices)):
-        raise InvalidArgumentError(f"point_map must hold {source.n_vertices} target vertex indices "
+    q = np.asarray(point_map)
+    if not np.issubdtype(q.dtype, np.integer) or q.shape != (source.n_vertices,) \
+            or (len(q) and (q.min() < 0 or q.max() >= target.n_vertices)):
+        raise InvalidArgumentError(f"point_map must hold {source.n_vertices} integer target vertex indices "
                                    f"in [0, {target.n_vertices})")
-    if iterations < 0:
-        raise InvalidArgumentError(f"iterations must be >= 0, got {iterations}")
-    q = q.copy()
+    if not isinstance(iterations, (int, np.integer)) or iterations < 0:
+        raise InvalidArgumentError(f"iterations must be a whole number >= 0, got {iterations!r}")
+    q = q.astype(np.int64, copy=True)
     if iterations == 0:
         return q
     weights = source.memo("smoothing_weights", None, lambda: _neighbour_weights(source))
