@@ -320,9 +320,9 @@ def match(
     turbo: bool = typer.Option(
         False, "--turbo", help="The default, named (wins over --fast and --coarse): copies of ~700 vertices that "
         "carry the full meshes' eigenpairs, no repair round, the reverse check only where the map scores "
-        "high or the choice was close, the chosen map fitted again with the landmarks' orientation: ~5x pyFM's "
-        "speed (median of ten pairs: FAUST_r 6.0x, TOSCA_r 5.1x), full lists FAUST_r 2.23 / TOSCA_r 2.98 "
-        "(pyFM 6.62 / 5.21 on every third pair).",
+        "high or the choice was close, the chosen map fitted again with the landmarks' orientation, the final "
+        "map smoothed: ~5x pyFM's speed (median of ten pairs: FAUST_r 5.7x, TOSCA_r 5.2x), full lists FAUST_r "
+        "2.18 / TOSCA_r 2.90 (pyFM 6.62 / 5.21 on every third pair).",
     ),
     energy: str = typer.Option(
         "auto", "--energy",

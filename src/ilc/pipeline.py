@@ -254,6 +254,7 @@ def _init_fmap(target, source, st, ss, pairs, cfg: PipelineConfig, orient_cache:
             orient_cache["dcomm_wks"] = (multiplicative_operators(st.wks, st.evecs[:, :k], st.mass),
                                          multiplicative_operators(ss.wks, ss.evecs[:, :k], ss.mass))
         dcomm = orient_cache["dcomm_wks"]
+    landmark_hkm = None  # (target, source) heat kernel maps at the pairs
     if pairs is not None and len(pairs):
         # heat kernel maps at one side's landmarks (and their operators), kept per pair: the
         # relocated and repair proposals all share the source side (the target side changes)
@@ -281,7 +282,7 @@ def _init_fmap(target, source, st, ss, pairs, cfg: PipelineConfig, orient_cache:
             orient_cache["wks"] = (o1, o2)
         ops = orient_cache["wks"]
         orient_weights = np.ones(st.wks.shape[1])
-        if orient_landmarks > 0 and pairs is not None and len(pairs):
+        if orient_landmarks > 0 and landmark_hkm is not None:
             h1, h2 = landmark_hkm
             l1 = spectral_orientation_operators(target.vertices, target.faces, st.evecs[:, :k], h1)
             l2 = spectral_orientation_operators(source.vertices, source.faces, ss.evecs[:, :k], h2)
@@ -1175,31 +1176,7 @@ def correspond(
         An unknown method, landmark mode or configuration value; landmark pairs out of range.
     """
     cfg = config or PipelineConfig()
-    if cfg.polish not in POLISHES:
-        raise InvalidArgumentError(f"polish must be one of {', '.join(POLISHES)}, got {cfg.polish!r}")
-    if cfg.fine_basis not in FINE_BASES:
-        raise InvalidArgumentError(f"fine_basis must be one of {', '.join(FINE_BASES)}, got {cfg.fine_basis!r}")
-    if not isinstance(cfg.fine_steps, (int, np.integer)) or cfg.fine_steps < 1:
-        raise InvalidArgumentError(f"fine_steps must be a whole number >= 1, got {cfg.fine_steps!r}")
-    if not isinstance(cfg.smooth_iterations, (int, np.integer)) or cfg.smooth_iterations < 0:
-        raise InvalidArgumentError(f"smooth_iterations must be a whole number >= 0, got {cfg.smooth_iterations!r}")
-    if cfg.refine_sampling not in REFINE_SAMPLINGS:
-        raise InvalidArgumentError(f"refine_sampling must be one of {', '.join(REFINE_SAMPLINGS)}, got {cfg.refine_sampling!r}")
-    if cfg.given_snap not in GIVEN_SNAPS:
-        raise InvalidArgumentError(f"given_snap must be one of {', '.join(GIVEN_SNAPS)}, got {cfg.given_snap!r}")
-    if cfg.reorient_keep not in REORIENT_KEEPS:
-        raise InvalidArgumentError(f"reorient_keep must be one of {', '.join(REORIENT_KEEPS)}, got {cfg.reorient_keep!r}")
-    if cfg.reorient_stage not in REORIENT_STAGES:
-        raise InvalidArgumentError(f"reorient_stage must be one of {', '.join(REORIENT_STAGES)}, "
-                                   f"got {cfg.reorient_stage!r}")
-    if isinstance(cfg.reorient_forms, str) or not set(cfg.reorient_forms) <= {"sum", "product"}:
-        raise InvalidArgumentError(f"reorient_forms must be a list of 'sum' and/or 'product', got {cfg.reorient_forms!r}")
-    if not cfg.reorient_landmarks >= 0:
-        raise InvalidArgumentError(f"reorient_landmarks must be >= 0, got {cfg.reorient_landmarks!r}")
-    if cfg.copy_spectrum not in COPY_SPECTRA:
-        raise InvalidArgumentError(f"copy_spectrum must be one of {', '.join(COPY_SPECTRA)}, got {cfg.copy_spectrum!r}")
-    if method not in METHODS:
-        raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    _check_config(cfg, method)
     for shape, role in ((source, "source"), (target, "target")):
         if shape.n_vertices <= cfg.k_final:  # said here, not as a failed eigensolve deep inside
             raise InvalidShapeError(f"{shape.name or role}: {shape.n_vertices} vertices; a dense map needs more than "
@@ -1266,6 +1243,33 @@ def smoothed_map(source: Shape, target: Shape, point_map, config: PipelineConfig
 
     cfg = config or PipelineConfig()
     return smooth_point_map(source, target, point_map, cfg.smooth_iterations)
+
+
+#: the fields of :class:`PipelineConfig` that name one of a few settings, with those settings
+_CHOICES = (("polish", POLISHES), ("fine_basis", FINE_BASES), ("refine_sampling", REFINE_SAMPLINGS),
+            ("given_snap", GIVEN_SNAPS), ("reorient_keep", REORIENT_KEEPS), ("reorient_stage", REORIENT_STAGES),
+            ("copy_spectrum", COPY_SPECTRA))
+#: the whole-number fields of :class:`PipelineConfig` checked up front, with their least value
+_COUNTS = (("fine_steps", 1), ("smooth_iterations", 0))
+
+
+def _check_config(cfg: PipelineConfig, method: str) -> None:
+    """The :class:`InvalidArgumentError` of :func:`correspond` for a bad setting or method, raised
+    before any work."""
+    for name, choices in _CHOICES:
+        value = getattr(cfg, name)
+        if value not in choices:
+            raise InvalidArgumentError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
+    for name, least in _COUNTS:
+        value = getattr(cfg, name)
+        if not isinstance(value, (int, np.integer)) or value < least:
+            raise InvalidArgumentError(f"{name} must be a whole number >= {least}, got {value!r}")
+    if isinstance(cfg.reorient_forms, str) or not set(cfg.reorient_forms) <= {"sum", "product"}:
+        raise InvalidArgumentError(f"reorient_forms must be a list of 'sum' and/or 'product', got {cfg.reorient_forms!r}")
+    if not cfg.reorient_landmarks >= 0:
+        raise InvalidArgumentError(f"reorient_landmarks must be >= 0, got {cfg.reorient_landmarks!r}")
+    if method not in METHODS:
+        raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
 
 
 def _correspond(source: Shape, target: Shape, method: str, landmarks, seed: int, cfg: PipelineConfig,
