@@ -77,7 +77,10 @@ class PipelineConfig:
     came back turned round (FAUST_r 1.84 -> 2.00); 0.0275 keeps the same TOSCA_r gain (6 of its
     98 switched pairs fall back to the sum, none changes by > 0.5) and switches 9 FAUST_r pairs,
     all unchanged. On other shapes a human pair can be switched and turned round; 0.034 would
-    switch no FAUST_r pair (TOSCA_r 3.67). None: the sum everywhere.
+    switch no FAUST_r pair (TOSCA_r 3.67). None: the sum everywhere. On :data:`TURBO`'s
+    copies the residual runs higher (24 FAUST_r / 186 TOSCA_r pairs switched against 8 / 91 at
+    full resolution), but 0.04 there (``*.turbo_gate04.jsonl``) gave FAUST_r 2.18 -> 2.07 (1 map
+    better by > 0.5, 1 turned round) and TOSCA_r 2.90 -> 3.01 (1 better, 3 worse).
     ``coverage_weight``: the uncovered share in the sum; ``verification_coverage_factor``
     scales it on the cheap maps (their coverage is noisy: at full weight it preferred a
     turned-round cheap map on FAUST_r tr_reg_086 -> tr_reg_092). Full lists, without the
@@ -125,7 +128,15 @@ class PipelineConfig:
     run before): only that pair changed by > 0.5.
     ``none_prior``: the "none" hypothesis is ranked by its energy less none_prior x its
     energy without the coverage part (the product: x (1 - none_prior)): landmarks must beat
-    it by that margin.
+    it by that margin. With :data:`TURBO` at 0.1 (``*.turbo_np10.jsonl``): FAUST_r 2.18 -> 2.18,
+    TOSCA_r 2.90 -> 3.00 (1 map better by > 0.5, 3 worse).
+    ``n_hypotheses``: the matcher's best assignments verified as hypotheses ("landmarks-i");
+    ``n_candidates``: landmark candidates a shape (:func:`ilc.matching.match_landmarks`; the
+    detector's peaks and spacing test give 5-7 on FAUST_r / TOSCA_r shapes, so more than 7
+    changes nothing there). With :data:`TURBO` on the full lists, 4 / 5 assignments
+    (``*.turbo_nh4.jsonl``, ``*.turbo_nh5.jsonl``): FAUST_r 2.18 -> 2.00 / 2.00 (one body turned
+    back), TOSCA_r 2.90 -> 2.98 / 3.08 (6 / 9 maps better by > 0.5, 3 / 5 worse: two humans
+    turned round by the extra assignment), so 3 stays.
     ``relocate_swaps``: the "relocated" hypothesis also comes with the images of each
     symmetric pair of source candidates (:func:`ilc.matching.symmetric_pairs`) exchanged,
     and of all of them. ``symmetry_assignments``: how many self-assignments of the source
