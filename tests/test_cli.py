@@ -315,6 +315,41 @@ def test_match_turbo_chooses_on_small_copies():
     assert "fine" in res["timings"] and len(res["landmark_pairs"]) >= 3
 
 
+def test_match_escalate_computes_close_calls_again_with_accurate(monkeypatch):
+    """--escalate: where the choice was a close call (forced here), the pair is computed again
+    with --accurate's settings (the second configuration handed to correspond; its run is
+    replaced by a turbo run to save the time), the JSON says ``escalated`` and the summary adds a
+    note; without a close call nothing is run again; with --accurate it is refused."""
+    import ilc.pipeline as pipeline
+    from ilc.cli import match_config
+    from ilc.pipeline import TURBO, PipelineConfig
+
+    seen = []
+    real = pipeline.correspond
+
+    def spy(*args, config=None, **kw):
+        seen.append(config)
+        return real(*args, config=config if len(seen) == 1 else PipelineConfig(**TURBO), **kw)
+
+    monkeypatch.setattr(pipeline, "correspond", spy)
+    src, tgt = _example_paths()
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--escalate", "--json"])
+    assert r.exit_code == 0, r.output
+    assert len(seen) == 1 and json.loads(r.stdout)["escalated"] is False  # no close call on this pair
+    monkeypatch.setattr(pipeline, "_escalates", lambda corr: True)
+    for options in (["--json"], []):
+        seen.clear()
+        r = runner.invoke(app, ["match", str(src), str(tgt), "--escalate", "--one-way", *options])
+        assert r.exit_code == 0, r.output
+        assert len(seen) == 2 and seen[0].coarse_vertices is not None
+        assert seen[1] == match_config(accurate=True, one_way=True)
+        if options:
+            assert json.loads(r.stdout)["escalated"] is True
+    assert "computed again with --accurate" in r.stderr
+    r = runner.invoke(app, ["match", str(src), str(tgt), "--escalate", "--accurate"])
+    assert r.exit_code == 2 and "--escalate" in r.stderr and "Traceback" not in r.output
+
+
 def test_match_says_where_the_choice_was_a_close_call(monkeypatch):
     """A close call (a rival map within 5 % sending > 20 % of the vertices elsewhere) gets a note
     on stderr (with the hint to try --accurate unless that ran) and ``close_call`` in the JSON."""

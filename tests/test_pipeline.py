@@ -160,6 +160,31 @@ def test_final_map_is_smoothed_after_every_choice(example, tmp_path_factory):
         correspond(a, b, config=PipelineConfig(**TURBO, smooth_iterations=-1))
 
 
+def test_close_calls_are_computed_again_with_the_escalation_settings(example, monkeypatch):
+    """``escalate``: where the first run's choice is a close call, the returned map is the second
+    setting's own map (here turbo without the smoothing, so the two differ), marked ``escalated``,
+    with the first run's timings and the second run's seconds under "escalate"; where it is not,
+    the first run's map is returned untouched. Bad settings are refused before any work."""
+    import ilc.pipeline as pipeline
+    from ilc.pipeline import TURBO
+
+    _, a, b = example
+    first = correspond(a, b, config=PipelineConfig(**TURBO))
+    second = correspond(a, b, config=PipelineConfig(**TURBO, smooth_iterations=0))
+    settings = PipelineConfig(**TURBO, escalate={**TURBO, "smooth_iterations": 0})
+    monkeypatch.setattr(pipeline, "_escalates", lambda corr: False)
+    kept = correspond(a, b, config=settings)
+    assert not kept.escalated and np.array_equal(kept.point_map, first.point_map) and "escalate" not in kept.timings
+    monkeypatch.setattr(pipeline, "_escalates", lambda corr: True)
+    again = correspond(a, b, config=settings)
+    assert again.escalated and np.array_equal(again.point_map, second.point_map)
+    assert not np.array_equal(again.point_map, first.point_map)
+    assert again.timings["escalate"] > 0 and "smooth" in again.timings  # the first run's stages kept
+    for bad in ({"no_such_setting": 1}, {"smooth_iterations": -1}, [("k_final", 50)]):
+        with pytest.raises(InvalidArgumentError, match="escalate|smooth_iterations"):
+            correspond(a, b, config=PipelineConfig(**TURBO, escalate=bad))
+
+
 def _hairpin(step: float = 0.02, width: float = 0.2, radius: float = 0.05):
     """A strip folded back on itself: a bottom plate (z = 0, x from 0 to 1), a half-turn of
     ``radius`` at x = 1, a top plate (z = 2 radius) back to x = 0. Returns (vertices, faces, u):

@@ -10,7 +10,7 @@ import os
 import sys
 import time
 from contextlib import contextmanager
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Optional
 
@@ -229,7 +229,8 @@ def landmarks(
 
 
 def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = False, one_way: bool = False,
-                 coarse: bool = False, turbo: bool = False, accurate: bool = False, no_smooth: bool = False):
+                 coarse: bool = False, turbo: bool = False, accurate: bool = False, no_smooth: bool = False,
+                 escalate: bool = False):
     """The :class:`ilc.pipeline.PipelineConfig` of ``ilc match`` with these options.
 
     Without options: :data:`ilc.pipeline.TURBO`, the most accurate setting that is at least 5x
@@ -241,7 +242,9 @@ def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = 
     ``--turbo`` names the default and wins over ``--fast`` and ``--coarse``. ``--one-way``
     turns the reverse check off and ``--no-repair`` the symmetric swaps, the repair round and
     turbo's second fit of the chosen map (``reorient_landmarks``), in every case; ``--no-smooth``
-    the final map's smoothing (``smooth_iterations``).
+    the final map's smoothing (``smooth_iterations``). ``--escalate`` sets ``escalate`` to
+    ``--accurate``'s settings with the same ``--energy``, ``--no-repair``, ``--one-way`` and
+    ``--no-smooth``.
     """
     from .pipeline import COARSE_FAST, COARSE_VERTICES, FAST, TURBO, PipelineConfig
 
@@ -260,6 +263,9 @@ def match_config(energy: str = "auto", *, no_repair: bool = False, fast: bool = 
         config.reverse_check = False
     if no_smooth:
         config.smooth_iterations = 0
+    if escalate:
+        again = match_config(energy, no_repair=no_repair, one_way=one_way, accurate=True, no_smooth=no_smooth)
+        config.escalate = {f.name: getattr(again, f.name) for f in fields(again)}
     return config
 
 
@@ -324,6 +330,11 @@ def match(
         "map smoothed: ~5x pyFM's speed (median of ten pairs: FAUST_r 5.7x, TOSCA_r 5.2x), full lists FAUST_r "
         "2.18 / TOSCA_r 2.90 (pyFM 6.62 / 5.21 on every third pair).",
     ),
+    escalate: bool = typer.Option(
+        False, "--escalate", help="Where the choice was a close call (a rival map within 5 % of the kept one's "
+        "score sends > 20 % of the vertices elsewhere), compute the pair again with --accurate and return that "
+        "map (JSON: escalated). Not with --accurate.",
+    ),
     energy: str = typer.Option(
         "auto", "--energy",
         help="Verification energy: auto (default: the sum, or the product where the shapes differ in parts), "
@@ -343,6 +354,9 @@ def match(
         if accurate and turbo:
             _fail("--accurate and --turbo are two different pipelines: choose one")
         pipeline = pipeline_name(fast=fast, coarse=coarse, turbo=turbo, accurate=accurate)
+        if escalate and pipeline == "accurate":
+            _fail("--escalate computes close calls again with --accurate: use it with another pipeline "
+                  "(the default, --fast or --coarse)")
         if output is not None and output.exists() and output.is_dir():
             _fail(f"output is a directory: {output}")
         prog = Progress(["reading", "map"], enabled=not (quiet or json_out))
@@ -365,7 +379,7 @@ def match(
         if energy not in ("auto", "sum", "product"):
             _fail(f"unknown energy '{energy}' (choose from auto, sum, product)")
         config = match_config(energy, no_repair=no_repair, fast=fast, one_way=one_way, coarse=coarse, turbo=turbo,
-                              accurate=accurate, no_smooth=no_smooth)
+                              accurate=accurate, no_smooth=no_smooth, escalate=escalate)
         corr = correspond(source, target, method=method, landmarks=lm, seed=seed, config=config)
         prog.close()
         point_map = target.input_index[corr.point_map]
@@ -400,6 +414,7 @@ def match(
                         "score": corr.score,
                         "alternatives": corr.alternatives,
                         "close_call": close_call(corr),
+                        "escalated": corr.escalated,
                         "n_source_vertices": source.n_vertices,
                         "n_target_vertices": target.n_vertices,
                         "seconds": sum(timings.values()),
@@ -415,7 +430,10 @@ def match(
         _note_not_decimated((source, target), config, quiet)
         if quiet:
             return
-        _note_close_call(corr, pipeline)
+        if corr.escalated:
+            typer.echo("ilc: note: the first run's choice was a close call: the pair was computed again with "
+                       "--accurate (--escalate)", err=True)
+        _note_close_call(corr, "accurate" if corr.escalated else pipeline)
         typer.echo(
             f"{source.name} -> {target.name}: {method} "
             f"({pipeline}), hypothesis '{corr.hypothesis}'"

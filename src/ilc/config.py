@@ -358,6 +358,13 @@ class PipelineConfig:
     of spectral nearest neighbours; it runs after every choice, so it cannot change which map is
     returned, and ``Correspondence.energy`` and ``score`` stay those of the map before it.
     0: off. Measured: see the README, "Smoothing the final map".
+    ``escalate``: settings (keywords of :class:`PipelineConfig`; ``{}`` is the accurate default)
+    with which a pair is computed again, and that map returned, where the first run's choice was a
+    close call (:func:`ilc.pipeline.close_call`: a rival within 5 % of the kept map's score that
+    sends more than 20 % of the vertices elsewhere); ``Correspondence.escalated`` says so and
+    ``timings["escalate"]`` holds the second run's seconds. None (default): never. Made for
+    :data:`TURBO` (``ilc match --escalate``), whose choices on the copies rest on such margins:
+    see the README, "Escalating close calls".
     ``reorient_landmarks``: weight of each heat kernel map at the chosen landmarks in the 20x20
     map's orientation term, in a second fit of the chosen hypothesis only (0: no second fit; the
     WKS operators have weight 1, and the energies that choose among hypotheses see the WKS
@@ -477,6 +484,7 @@ class PipelineConfig:
     facing_neighbors: bool = False
     given_snap: str = "surface"
     smooth_iterations: int = 20
+    escalate: dict | None = None
 
 
 #: ``coarse_vertices`` of ``ilc match --coarse`` (the benchmarked size of the decimated copies)

@@ -158,6 +158,11 @@ class Correspondence:
         ``alternatives`` and ``reverse`` describe the maps between those copies, while
         ``point_map``, ``fmap`` and ``landmark_pairs`` are on the full meshes. None where every
         step ran at full resolution.
+    escalated : bool
+        True where the first run's choice was a close call and the pair was computed again with
+        ``PipelineConfig.escalate``: every other field then describes that second run, but
+        ``timings``, which keeps the first run's stages and adds "escalate", the second run's
+        seconds.
     """
 
     point_map: np.ndarray
@@ -178,6 +183,7 @@ class Correspondence:
     direction: str = "forward"
     reverse: dict | None = None
     resolution: tuple | None = None
+    escalated: bool = False
 
     @property
     def seconds(self) -> float:
@@ -1167,6 +1173,8 @@ def correspond(
         the map is chosen on decimated copies and refined on the full meshes
         (``Correspondence.resolution``). The point map is smoothed last
         (:func:`smoothed_map`); ``fmap``, ``energy`` and ``score`` are those of the map before.
+        With ``escalate`` set and a close call (:func:`close_call`), the map of a second run with
+        those settings (``Correspondence.escalated``).
 
     Raises
     ------
@@ -1177,6 +1185,21 @@ def correspond(
     """
     cfg = config or PipelineConfig()
     _check_config(cfg, method)
+    corr = _correspond_checked(source, target, method, landmarks, seed, cfg)
+    if cfg.escalate is None or not _escalates(corr):
+        return corr
+    again = correspond(source, target, method, landmarks, seed, config=PipelineConfig(**{**cfg.escalate, "escalate": None}))
+    return replace(again, escalated=True, timings={**corr.timings, "escalate": again.seconds})
+
+
+def _escalates(corr: Correspondence) -> bool:
+    """Whether ``PipelineConfig.escalate`` computes the pair again: the choice was a close call."""
+    return close_call(corr)
+
+
+def _correspond_checked(source: Shape, target: Shape, method: str, landmarks, seed: int,
+                        cfg: PipelineConfig) -> Correspondence:
+    """:func:`correspond` after its settings were checked, without the escalation."""
     for shape, role in ((source, "source"), (target, "target")):
         if shape.n_vertices <= cfg.k_final:  # said here, not as a failed eigensolve deep inside
             raise InvalidShapeError(f"{shape.name or role}: {shape.n_vertices} vertices; a dense map needs more than "
@@ -1268,6 +1291,14 @@ def _check_config(cfg: PipelineConfig, method: str) -> None:
         raise InvalidArgumentError(f"reorient_forms must be a list of 'sum' and/or 'product', got {cfg.reorient_forms!r}")
     if not cfg.reorient_landmarks >= 0:
         raise InvalidArgumentError(f"reorient_landmarks must be >= 0, got {cfg.reorient_landmarks!r}")
+    if cfg.escalate is not None:
+        if not isinstance(cfg.escalate, dict):
+            raise InvalidArgumentError(f"escalate must be None or a dict of PipelineConfig settings, got {cfg.escalate!r}")
+        try:
+            escalated = PipelineConfig(**{**cfg.escalate, "escalate": None})
+        except TypeError as e:
+            raise InvalidArgumentError(f"escalate: {e}") from None
+        _check_config(escalated, method)
     if method not in METHODS:
         raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
 
