@@ -9,7 +9,12 @@ summed seconds of the turbo runs alone against the total (the time escalation ad
 Usage::
 
     OMP_NUM_THREADS=1 python benchmarks/escalation.py --collection TOSCA_r [--every 1] \\
-        [--out benchmarks/results/TOSCA_r.turbo_escalate.jsonl]
+        [--to accurate|one_way|fast] [--pairs FILE] [--out benchmarks/results/TOSCA_r.turbo_escalate.jsonl]
+
+``--to``: the settings of the second run: the accurate default (``{}``, ``ilc match --escalate``),
+the same without its reverse check (``one_way``) or :data:`ilc.pipeline.FAST` (``fast``).
+``--pairs``: only these pairs of the list (a file of "A B" lines), e.g. the escalated ones of an
+earlier run (the others' maps are turbo's).
 
 ``--out`` writes one JSON record a pair (``pair``, ``error``, ``escalated``, ``turbo_seconds``,
 ``seconds``, ``hypothesis``).
@@ -31,12 +36,17 @@ import numpy as np  # noqa: E402
 
 from correspondence import preset  # noqa: E402
 
+#: ``--to``: the second run's settings (``PipelineConfig.escalate``)
+SECOND_RUNS = {"accurate": {}, "one_way": {"reverse_check": False}, "fast": preset("fast")}
+
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--collection", default="FAUST_r")
     ap.add_argument("--every", type=int, default=1, help="every k-th pair of the test list")
     ap.add_argument("--out", default=None, help="write one JSON record a pair here")
+    ap.add_argument("--to", default="accurate", choices=tuple(SECOND_RUNS), help="the second run's settings")
+    ap.add_argument("--pairs", default=None, help="only these pairs (a file of 'A B' lines)")
     args = ap.parse_args()
 
     import ilc
@@ -46,9 +56,13 @@ def main():
 
     warnings.filterwarnings("ignore")
     col = open_collection(args.collection)
-    cfg = PipelineConfig(**{**preset("turbo"), "escalate": {}})
+    cfg = PipelineConfig(**{**preset("turbo"), "escalate": SECOND_RUNS[args.to]})
     pairs = col.pairs()[:: args.every]
-    print(f"{args.collection}, {len(pairs)} pairs, turbo + escalate={{}}; OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}")
+    if args.pairs:
+        wanted = {tuple(line.split()) for line in open(args.pairs) if line.strip()}
+        pairs = [p for p in pairs if tuple(p) in wanted]
+    print(f"{args.collection}, {len(pairs)} pairs, turbo + escalate={cfg.escalate}; "
+          f"OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}")
     print(f"{'pair':<28}{'error':>8}{'escalated':>10}{'turbo s':>9}{'total s':>9}")
     rows = []
     out = open(args.out, "w") if args.out else None
