@@ -137,7 +137,8 @@ def _note_close_call(corr, pipeline: str):
     if not rivals:
         return
     rival = max(a["disagreement"] for a in rivals)
-    hint = "" if pipeline == "accurate" else "; --accurate makes the choice at full resolution"
+    hint = "" if pipeline == "accurate" else ("; --accurate makes the choice at full resolution (--escalate "
+                                              "does so only on such pairs)")
     typer.echo(f"ilc: note: a close call: another map scored almost as well and sends up to {100 * rival:.0f} % "
                f"of the vertices elsewhere (see --json: alternatives){hint}", err=True)
 
