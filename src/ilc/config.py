@@ -363,8 +363,10 @@ class PipelineConfig:
     close call (:func:`ilc.pipeline.close_call`: a rival within 5 % of the kept map's score that
     sends more than 20 % of the vertices elsewhere); ``Correspondence.escalated`` says so and
     ``timings["escalate"]`` holds the second run's seconds. None (default): never. Made for
-    :data:`TURBO` (``ilc match --escalate``), whose choices on the copies rest on such margins:
-    see the README, "Escalating close calls".
+    :data:`TURBO` (``ilc match --escalate``), whose choices on the copies rest on such margins.
+    Full lists with ``escalate={}`` (``benchmarks/escalation.py``, ``*.turbo_escalate.jsonl``):
+    FAUST_r 2.18 -> 1.99, TOSCA_r 2.90 -> 2.86, 4 % of the pairs computed again, none worse by >
+    0.5, for 1.99x / 1.68x turbo's summed time; README, "Escalating close calls".
     ``reorient_landmarks``: weight of each heat kernel map at the chosen landmarks in the 20x20
     map's orientation term, in a second fit of the chosen hypothesis only (0: no second fit; the
     WKS operators have weight 1, and the energies that choose among hypotheses see the WKS
