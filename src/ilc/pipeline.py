@@ -1188,8 +1188,13 @@ def correspond(
     corr = _correspond_checked(source, target, method, landmarks, seed, cfg)
     if cfg.escalate is None or not _escalates(corr):
         return corr
-    again = correspond(source, target, method, landmarks, seed, config=PipelineConfig(**{**cfg.escalate, "escalate": None}))
+    again = correspond(source, target, method, landmarks, seed, config=_escalation_config(cfg))
     return replace(again, escalated=True, timings={**corr.timings, "escalate": again.seconds})
+
+
+def _escalation_config(cfg: PipelineConfig) -> PipelineConfig:
+    """The settings of the second run (``PipelineConfig.escalate``), which does not escalate again."""
+    return PipelineConfig(**{**cfg.escalate, "escalate": None})
 
 
 def _escalates(corr: Correspondence) -> bool:
@@ -1295,10 +1300,10 @@ def _check_config(cfg: PipelineConfig, method: str) -> None:
         if not isinstance(cfg.escalate, dict):
             raise InvalidArgumentError(f"escalate must be None or a dict of PipelineConfig settings, got {cfg.escalate!r}")
         try:
-            escalated = PipelineConfig(**{**cfg.escalate, "escalate": None})
+            again = _escalation_config(cfg)
         except TypeError as e:
             raise InvalidArgumentError(f"escalate: {e}") from None
-        _check_config(escalated, method)
+        _check_config(again, method)
     if method not in METHODS:
         raise InvalidArgumentError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
 

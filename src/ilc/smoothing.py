@@ -113,5 +113,6 @@ def _step(weights: sp.csr_matrix, ring: sp.csr_matrix, y: np.ndarray, q: np.ndar
     d = np.einsum("ij,ij->i", diff, diff)
     best = np.minimum.reduceat(d, first)
     hit = np.flatnonzero(d <= np.repeat(best, count))
-    _, at = np.unique(owner[hit], return_index=True)
-    return candidates[hit[at]].astype(np.int64)
+    # hit is sorted and so is owner: the first hit of each owner is where the owner changes
+    first_hit = np.r_[True, owner[hit[1:]] != owner[hit[:-1]]]
+    return candidates[hit[first_hit]].astype(np.int64)
