@@ -185,6 +185,30 @@ def test_close_calls_are_computed_again_with_the_escalation_settings(example, mo
             correspond(a, b, config=PipelineConfig(**TURBO, escalate=bad))
 
 
+def test_sign_starts_find_the_flipped_eigenfunctions_and_join_the_hypotheses(example, tmp_path_factory):
+    """``sign_inits``: on a shape against itself with the signs of some of its first eigenfunctions
+    flipped, the kept diagonal start is the one that flips them back (the identity map); on the
+    example pair the start joins the hypotheses as "signs-0" and the map stays accurate."""
+    from ilc.pipeline import TURBO, _energy_terms, _sign_starts, _spectrum
+    from ilc.verify import DistortionProbe
+
+    col, a, b = example
+    cfg = PipelineConfig(**TURBO, sign_inits=4, sign_keep=2)
+    ss = _spectrum(a, cfg)
+    flips = np.ones(ss.evecs.shape[1])
+    flips[[2, 4]] = -1.0
+    st = replace(ss, evecs=ss.evecs * flips)
+    starts = _sign_starts(a, a, st, ss, DistortionProbe.build(a, cfg.probe_samples), _energy_terms(ss, st, cfg), 0, cfg)
+    assert len(starts) == 2 and starts[0].shape == (5, 5)
+    assert np.array_equal(np.diag(starts[0]), flips[:5])
+    corr = correspond(a, b, config=cfg)
+    assert "signs-0" in [h["name"] for h in corr.hypotheses] and "signs-1" in [h["name"] for h in corr.hypotheses]
+    assert _map_error(col, corr.point_map, tmp_path_factory.mktemp("gt")) < 2.5
+    for bad in (-1, 9, 2.5):
+        with pytest.raises(InvalidArgumentError, match="sign_inits"):
+            correspond(a, b, config=PipelineConfig(**TURBO, sign_inits=bad))
+
+
 def _hairpin(step: float = 0.02, width: float = 0.2, radius: float = 0.05):
     """A strip folded back on itself: a bottom plate (z = 0, x from 0 to 1), a half-turn of
     ``radius`` at x = 1, a top plate (z = 2 radius) back to x = 0. Returns (vertices, faces, u):

@@ -137,6 +137,18 @@ class PipelineConfig:
     (``*.turbo_nh4.jsonl``, ``*.turbo_nh5.jsonl``): FAUST_r 2.18 -> 2.00 / 2.00 (one body turned
     back), TOSCA_r 2.90 -> 2.98 / 3.08 (6 / 9 maps better by > 0.5, 3 / 5 worse: two humans
     turned round by the extra assignment), so 3 stays.
+    ``sign_inits``: landmark-free hypotheses of another kind (0: off, the default everywhere):
+    the ``2 ** sign_inits`` diagonal starts ``diag(1, +-1, ...)`` over the first non-constant
+    eigenfunctions, each carried up by a short sampled ZoomOut (``sign_screen``: eigenfunctions,
+    samples) and scored by the cheap energy; the lowest ``sign_keep`` join the hypotheses as
+    "signs-0", ... before the relocation (so a right sign map also re-places the landmarks). On
+    TOSCA_r the pool gets better (the lowest cheap-map error of a pair, averaged, 4.54 -> 4.28),
+    but the energy's choice among it moves both ways. With :data:`TURBO` on the full lists at 5
+    (``*.turbo_signs5.jsonl``): FAUST_r 2.18 -> 2.17 (1 map better by > 0.5, 1 turned round),
+    TOSCA_r 2.90 -> 2.76 (maps above 5 28 -> 24; 12 better, 9 worse), for ~25 % more time (median
+    5.8x -> 4.6x / 5.0x -> 4.2x pyFM's speed, ``speed_*_turbo_signs5.txt``); at 4
+    (``*.turbo_signs4.jsonl``) 2.17 / 3.13 (TOSCA_r 11 better, 10 worse: victoria0 -> victoria21
+    10.9 -> 34.0, dog1 -> dog6 4.6 -> 20.8). Not taken.
     ``relocate_swaps``: the "relocated" hypothesis also comes with the images of each
     symmetric pair of source candidates (:func:`ilc.matching.symmetric_pairs`) exchanged,
     and of all of them. ``symmetry_assignments``: how many self-assignments of the source
@@ -436,6 +448,9 @@ class PipelineConfig:
     descriptor_weight: float = 8.0
     symmetry_swaps: int = 2
     relocate_landmarks: bool = True
+    sign_inits: int = 0
+    sign_screen: tuple = (15, 300)
+    sign_keep: int = 1
     recheck: int = 3
     recheck_margin: float = 1.0
     recheck_none: bool = True

@@ -491,9 +491,10 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         with timer("verification"):
             probe = DistortionProbe.build(source, cfg.probe_samples)
 
-    def evaluate(name, pairs):
-        with timer("init"):
-            C = _init_fmap(target, source, st, ss, pairs, cfg, orient_cache)
+    def evaluate(name, pairs, C=None):
+        if C is None:
+            with timer("init"):
+                C = _init_fmap(target, source, st, ss, pairs, cfg, orient_cache)
         with timer("verification"):
             # The cheap map, also where there is nothing to verify: a single hypothesis
             # ("none", "rank", given pairs) is refined from the same map as that hypothesis
@@ -521,6 +522,12 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
             for r in results:
                 r["energy"] = combine_energy(r, cfg.product_weights, "product")
                 r["score"] = _ranking(r["name"], r, cfg, cheap=True)
+    if verify and cfg.sign_inits > 0 and source_candidates is not None:
+        # landmark-free starts of another kind: the first eigenfunctions matched up to sign
+        with timer("verification"):
+            starts = _sign_starts(source, target, st, ss, probe, verify_terms, seed, cfg)
+        for i, C0 in enumerate(starts):
+            results.append(evaluate(f"signs-{i}", None, C0))
     if verify and cfg.relocate_landmarks and source_candidates is not None:
         # re-place the landmarks with the best map so far: its images of the source
         # candidates are often better partners than any detected target point
@@ -561,6 +568,36 @@ def select_hypothesis(source: Shape, target: Shape, landmarks="auto", seed: int 
         operators=orient_cache,
         energy_form=cfg.energy_form,
     )
+
+
+def _sign_starts(source: Shape, target: Shape, st, ss, probe, terms, seed: int, cfg: PipelineConfig) -> list:
+    """The ``sign_keep`` best diagonal starts ``diag(1, +-1, ..., +-1)`` over the first
+    ``sign_inits`` non-constant eigenfunctions (``PipelineConfig.sign_inits``).
+
+    Near-isometric shapes share their first eigenfunctions up to sign (where the eigenvalues
+    are apart), so one of the ``2 ** sign_inits`` sign patterns, carried up by ZoomOut, is the
+    map; each is screened by a short sampled ZoomOut (``sign_screen``: eigenfunctions, target
+    samples) and the cheap energy, and the lowest ``sign_keep`` become hypotheses.
+
+    Returns
+    -------
+    list of (sign_inits + 1, sign_inits + 1) float64
+    """
+    from itertools import product
+
+    from .spectral.refine import fast_zoomout
+
+    s = min(cfg.sign_inits, st.evecs.shape[1] - 1, ss.evecs.shape[1] - 1)
+    k, n = cfg.sign_screen
+    samples = _refine_samples(source, n, seed)
+    scored = []
+    for signs in product((1.0, -1.0), repeat=s):
+        C0 = np.diag([1.0, *signs])
+        _, p2p = fast_zoomout(C0, st.evecs, ss.evecs, None, max(k, s + 1), step=cfg.zoomout_step,
+                              n_samples=n, seed=seed, samples=samples)
+        scored.append((_energy(source, target, p2p, probe, terms, cfg, cheap=True)["energy"], len(scored), C0))
+    scored.sort(key=lambda t: t[:2])
+    return [C0 for _, _, C0 in scored[: cfg.sign_keep]]
 
 
 def _repair_proposals(source: Shape, source_candidates, point_map: np.ndarray,
@@ -1278,7 +1315,7 @@ _CHOICES = (("polish", POLISHES), ("fine_basis", FINE_BASES), ("refine_sampling"
             ("given_snap", GIVEN_SNAPS), ("reorient_keep", REORIENT_KEEPS), ("reorient_stage", REORIENT_STAGES),
             ("copy_spectrum", COPY_SPECTRA))
 #: the whole-number fields of :class:`PipelineConfig` checked up front, with their least value
-_COUNTS = (("fine_steps", 1), ("smooth_iterations", 0))
+_COUNTS = (("fine_steps", 1), ("smooth_iterations", 0), ("sign_inits", 0), ("sign_keep", 1))
 
 
 def _check_config(cfg: PipelineConfig, method: str) -> None:
@@ -1296,6 +1333,8 @@ def _check_config(cfg: PipelineConfig, method: str) -> None:
         raise InvalidArgumentError(f"reorient_forms must be a list of 'sum' and/or 'product', got {cfg.reorient_forms!r}")
     if not cfg.reorient_landmarks >= 0:
         raise InvalidArgumentError(f"reorient_landmarks must be >= 0, got {cfg.reorient_landmarks!r}")
+    if cfg.sign_inits > 8:  # 2 ** sign_inits screened starts
+        raise InvalidArgumentError(f"sign_inits must be at most 8 (2 ** sign_inits starts), got {cfg.sign_inits!r}")
     if cfg.escalate is not None:
         if not isinstance(cfg.escalate, dict):
             raise InvalidArgumentError(f"escalate must be None or a dict of PipelineConfig settings, got {cfg.escalate!r}")
