@@ -207,6 +207,9 @@ def test_sign_starts_find_the_flipped_eigenfunctions_and_join_the_hypotheses(exa
     for bad in (-1, 9, 2.5):
         with pytest.raises(InvalidArgumentError, match="sign_inits"):
             correspond(a, b, config=PipelineConfig(**TURBO, sign_inits=bad))
+    for bad in ((15,), (15, 0), "15, 300", (15.0, 300)):
+        with pytest.raises(InvalidArgumentError, match="sign_screen"):
+            correspond(a, b, config=PipelineConfig(**TURBO, sign_inits=3, sign_screen=bad))
 
 
 def _hairpin(step: float = 0.02, width: float = 0.2, radius: float = 0.05):

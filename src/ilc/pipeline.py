@@ -1335,6 +1335,10 @@ def _check_config(cfg: PipelineConfig, method: str) -> None:
         raise InvalidArgumentError(f"reorient_landmarks must be >= 0, got {cfg.reorient_landmarks!r}")
     if cfg.sign_inits > 8:  # 2 ** sign_inits screened starts
         raise InvalidArgumentError(f"sign_inits must be at most 8 (2 ** sign_inits starts), got {cfg.sign_inits!r}")
+    screen = cfg.sign_screen
+    if (not isinstance(screen, (tuple, list)) or len(screen) != 2
+            or not all(isinstance(x, (int, np.integer)) and x >= 1 for x in screen)):
+        raise InvalidArgumentError(f"sign_screen must be (eigenfunctions, samples), two whole numbers >= 1, got {screen!r}")
     if cfg.escalate is not None:
         if not isinstance(cfg.escalate, dict):
             raise InvalidArgumentError(f"escalate must be None or a dict of PipelineConfig settings, got {cfg.escalate!r}")
