@@ -209,6 +209,16 @@ def worker(args, pairs, out_path):
 PRESETS = ("fast", "coarse_fast", "turbo")
 
 
+def selected_pairs(col, every: int = 1, limit: int | None = None, pairs_file=None) -> list:
+    """Every ``every``-th pair of the test list, the first ``limit`` of them, and of those only
+    the pairs listed in ``pairs_file`` (one "A B" a line) where it is given; list order."""
+    pairs = col.pairs()[::every][:limit]
+    if pairs_file:
+        wanted = {tuple(line.split()) for line in Path(pairs_file).read_text().splitlines() if line.strip()}
+        pairs = [p for p in pairs if tuple(p) in wanted]
+    return pairs
+
+
 def preset(name) -> dict:
     """A named setting of ``ilc.pipeline`` (``FAST``, ``COARSE_FAST``, ``TURBO``) as overrides; {} for None."""
     import ilc.pipeline
@@ -386,10 +396,7 @@ def main():
     from ilc.datasets import open_collection
 
     col = open_collection(args.collection)
-    pairs = col.pairs()[:: args.every][: args.limit]
-    if args.pairs:
-        wanted = {tuple(line.split()) for line in Path(args.pairs).read_text().splitlines() if line.strip()}
-        pairs = [p for p in pairs if p in wanted]
+    pairs = selected_pairs(col, args.every, args.limit, args.pairs)
     out = Path(args.out or f"benchmarks/results/{args.collection}.jsonl")
     out.parent.mkdir(parents=True, exist_ok=True)
     done = set()

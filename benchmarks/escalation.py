@@ -34,7 +34,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 
 import numpy as np  # noqa: E402
 
-from correspondence import preset  # noqa: E402
+from correspondence import preset, selected_pairs  # noqa: E402
 
 #: ``--to``: the second run's settings (``PipelineConfig.escalate``)
 SECOND_RUNS = {"accurate": {}, "one_way": {"reverse_check": False}, "fast": preset("fast")}
@@ -57,10 +57,7 @@ def main():
     warnings.filterwarnings("ignore")
     col = open_collection(args.collection)
     cfg = PipelineConfig(**{**preset("turbo"), "escalate": SECOND_RUNS[args.to]})
-    pairs = col.pairs()[:: args.every]
-    if args.pairs:
-        wanted = {tuple(line.split()) for line in open(args.pairs) if line.strip()}
-        pairs = [p for p in pairs if tuple(p) in wanted]
+    pairs = selected_pairs(col, args.every, None, args.pairs)
     print(f"{args.collection}, {len(pairs)} pairs, turbo + escalate={cfg.escalate}; "
           f"OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}")
     print(f"{'pair':<28}{'error':>8}{'escalated':>10}{'turbo s':>9}{'total s':>9}")

@@ -40,14 +40,6 @@ sys.path.insert(0, os.path.dirname(__file__))
 import numpy as np  # noqa: E402
 
 
-def _pairs(col, args):
-    pairs = col.pairs()[:: args.every]
-    if args.pairs:
-        wanted = [tuple(line.split()) for line in open(args.pairs) if line.strip()]
-        pairs = [p for p in wanted if p in set(map(tuple, pairs))]
-    return pairs[: args.limit] if args.limit else pairs
-
-
 def contenders(col, pairs, cfg, out):
     from dataclasses import replace
 
@@ -117,7 +109,8 @@ def full_landmarks(col, pairs, cfg, out):
     print(f"{'pair':<28}{'error':>8}{'right':>7}")
     for a, b in pairs:
         sa, sb = col.shape(a), col.shape(b)
-        prepare(sa), prepare(sb)
+        prepare(sa)
+        prepare(sb)
         vts_a, vts_b = col.correspondence(a), col.correspondence(b)
         gt = GroundTruthDistances(sb, vts_b, f"{col.name}-{b}")
         corr = ilc.correspond(sa, sb, config=cfg)
@@ -200,14 +193,14 @@ def main():
     ap.add_argument("--out", default=None, help="write one JSON record a pair here")
     args = ap.parse_args()
 
-    from correspondence import preset
+    from correspondence import preset, selected_pairs
     from ilc.datasets import open_collection
     from ilc.pipeline import PipelineConfig
 
     warnings.filterwarnings("ignore")
     col = open_collection(args.collection)
     cfg = PipelineConfig(**preset("turbo"))
-    pairs = _pairs(col, args)
+    pairs = selected_pairs(col, args.every, args.limit, args.pairs)
     print(f"{args.collection}, {len(pairs)} pairs, {args.what}; OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}")
     out = open(args.out, "w") if args.out else None
     if args.what == "contenders":

@@ -1314,8 +1314,9 @@ def smoothed_map(source: Shape, target: Shape, point_map, config: PipelineConfig
 _CHOICES = (("polish", POLISHES), ("fine_basis", FINE_BASES), ("refine_sampling", REFINE_SAMPLINGS),
             ("given_snap", GIVEN_SNAPS), ("reorient_keep", REORIENT_KEEPS), ("reorient_stage", REORIENT_STAGES),
             ("copy_spectrum", COPY_SPECTRA))
-#: the whole-number fields of :class:`PipelineConfig` checked up front, with their least value
-_COUNTS = (("fine_steps", 1), ("smooth_iterations", 0), ("sign_inits", 0), ("sign_keep", 1))
+#: the whole-number fields of :class:`PipelineConfig` checked up front, with their least and most
+#: values (None: no most; ``sign_inits``: 2 ** sign_inits starts are screened)
+_COUNTS = (("fine_steps", 1, None), ("smooth_iterations", 0, None), ("sign_inits", 0, 8), ("sign_keep", 1, None))
 
 
 def _check_config(cfg: PipelineConfig, method: str) -> None:
@@ -1325,16 +1326,15 @@ def _check_config(cfg: PipelineConfig, method: str) -> None:
         value = getattr(cfg, name)
         if value not in choices:
             raise InvalidArgumentError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
-    for name, least in _COUNTS:
+    for name, least, most in _COUNTS:
         value = getattr(cfg, name)
-        if not isinstance(value, (int, np.integer)) or value < least:
-            raise InvalidArgumentError(f"{name} must be a whole number >= {least}, got {value!r}")
+        if not isinstance(value, (int, np.integer)) or value < least or (most is not None and value > most):
+            limits = f">= {least}" if most is None else f"from {least} to {most}"
+            raise InvalidArgumentError(f"{name} must be a whole number {limits}, got {value!r}")
     if isinstance(cfg.reorient_forms, str) or not set(cfg.reorient_forms) <= {"sum", "product"}:
         raise InvalidArgumentError(f"reorient_forms must be a list of 'sum' and/or 'product', got {cfg.reorient_forms!r}")
     if not cfg.reorient_landmarks >= 0:
         raise InvalidArgumentError(f"reorient_landmarks must be >= 0, got {cfg.reorient_landmarks!r}")
-    if cfg.sign_inits > 8:  # 2 ** sign_inits screened starts
-        raise InvalidArgumentError(f"sign_inits must be at most 8 (2 ** sign_inits starts), got {cfg.sign_inits!r}")
     screen = cfg.sign_screen
     if (not isinstance(screen, (tuple, list)) or len(screen) != 2
             or not all(isinstance(x, (int, np.integer)) and x >= 1 for x in screen)):
