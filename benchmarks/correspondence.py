@@ -70,7 +70,7 @@ def run_pyfm(mesh_target, mesh_source, landmarks=None):
 
 def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES, overrides=None, refines=REFINES):
     from ilc.evaluation import GroundTruthDistances, is_flipped, landmark_pair_correct, map_error
-    from ilc.multires import _fine_map, _snap, coarse_copy, lift_map
+    from ilc.multires import _fine_map, _snap, coarse_copy, copy_config, lift_map
     from ilc.pipeline import (REVERSIBLE, PipelineConfig, refine_map, reverse_check, reverse_skipped,
                               select_hypothesis, smoothed_map)
 
@@ -96,13 +96,15 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
     if multires and any(r not in REVERSIBLE for r in refines):
         raise SystemExit("with coarse_vertices, run the ZoomOut and the other refinements separately (--refines)")
     sa_run, sb_run = (ca, cb) if multires else (sa, sb)  # the shapes the pipeline runs on
+    full_cfg = cfg  # the fine stage's; the choice on the copies runs with correspond's settings for them
+    cfg = copy_config(cfg) if multires else cfg
 
     def fine(p2p, refine):
         """A final map of the shapes the pipeline ran on, on the full meshes (refined there where
         the pipeline ran on copies), smoothed as :func:`ilc.correspond` smooths it."""
         if multires:
-            p2p = np.asarray(_fine_map(sa, sb, ca, cb, p2p, refine, 0, cfg)[1])
-        return smoothed_map(sa, sb, p2p, cfg)
+            p2p = np.asarray(_fine_map(sa, sb, ca, cb, p2p, refine, 0, full_cfg)[1])
+        return smoothed_map(sa, sb, p2p, full_cfg)
 
     for mode in modes:
         t0 = time.perf_counter()

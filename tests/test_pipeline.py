@@ -117,12 +117,13 @@ def test_turbo_chooses_on_small_copies_and_stays_accurate(example, auto, tmp_pat
     assert "repair" not in corr.timings and corr.reverse is not None
     assert corr.reverse["skipped"] == ("reverse" not in corr.timings)
     assert corr.reverse["skipped"] == reverse_skipped(corr, PipelineConfig(**TURBO))
-    assert {"decimate", "fine"} <= set(corr.timings) and corr.fmap.shape == (100, 100)
+    assert {"decimate", "fine"} <= set(corr.timings) and corr.fmap.shape == (130, 130)  # k_polish
     assert corr.point_map.shape == (a.n_vertices,) and len(np.unique(corr.point_map)) > 3000
-    # the fine bases: one step from the copies' eigenvectors, kept under their own key, and the
-    # copies the choice was made on carry them (copy_spectrum="fine")
+    # the fine bases: one step from the copies' eigenvectors (nested: k_final for the choice,
+    # k_polish for the last ZoomOut), kept under their own key, and the copies the choice was
+    # made on carry the first (copy_spectrum="fine")
     # (their start block, the plain copy's eigenvectors, solved in float32 and not kept on it)
-    assert (100, ns, 1, True, False) in a.__dict__["_memo"]["two_grid_eigenbasis"]
+    assert (100, 130, ns, False) in a.__dict__["_memo"]["nested_two_grid_eigenbases"]
     assert decimated_copy(a, PipelineConfig(**TURBO)).__dict__.get("_eigenbasis") is None
     carried = list(a.__dict__["_memo"]["coarse_copy_fine_spectrum"].values())
     assert len(carried) == 1 and carried[0].eigenbasis_given and carried[0].n_vertices == ns
@@ -324,6 +325,44 @@ def test_coarse_copy_is_kept_and_skipped_where_it_cannot_help(example, sphere_sh
     monkeypatch.setattr(ilc.meshops, "decimate", broken)
     fresh = Shape(a.vertices, a.faces, name="fresh")
     assert coarse_copy(fresh, cfg) is fresh  # a failed decimation: the mesh as given
+
+
+def test_turbo_polish_refines_on_nested_fine_bases_after_the_choice(example, tmp_path_factory):
+    """:data:`TURBO`'s ``k_polish``, with copies that carry the full meshes' spectrum: the choice on the copies
+    runs at ``k_final`` without a polish of its own (``copy_config``), the copies carry the first
+    of two nested fine bases (one float32 solve, ``_nested_fine_eigenbases``) and the fine
+    ZoomOut goes on to ``k_polish`` on the second; the map stays accurate."""
+    from ilc.multires import copy_config
+    from ilc.pipeline import COARSE_FAST, TURBO, coarse_copy
+
+    col, a, b = example
+    cfg = PipelineConfig(**TURBO)
+    assert (cfg.k_polish, cfg.fine_k0, cfg.fine_step, cfg.fine_search) == (130, 50, 20, "cells")
+    assert copy_config(cfg).k_polish is None and copy_config(cfg).k_final == cfg.k_final
+    coarse_fast = PipelineConfig(**{**COARSE_FAST, "k_polish": 150})
+    assert copy_config(coarse_fast) is coarse_fast  # copies with their own spectrum: as recorded
+    corr = correspond(a, b, config=cfg)
+    assert corr.fmap.shape == (130, 130) and "polish" not in corr.timings
+    ns = corr.resolution[0]
+    first, second = a.__dict__["_memo"]["nested_two_grid_eigenbases"][(100, 130, ns, False)]
+    assert first.shape == (a.n_vertices, 100) and second.shape == (a.n_vertices, 130)
+    carried = coarse_copy(a, cfg)
+    assert carried.eigenbasis(100)[1].shape == (ns, 100)
+    with pytest.raises(InvalidArgumentError):  # the copy carries k_final eigenpairs only
+        carried.eigenbasis(130)
+    M = a.laplacian[1].diagonal()
+    _, V = a.eigenbasis(160)
+
+    def outside(B):  # per vector: the share of its norm outside the exact first 160
+        return 1 - np.sqrt(((V.T @ (M[:, None] * B)) ** 2).sum(axis=0))
+
+    # measured: 0.0019 / 0.0037 on average, at most 1.2e-4 / 0.9e-4 over the first 30
+    assert outside(first).mean() < 0.005 and outside(second).mean() < 0.008
+    assert outside(second)[:30].max() < 0.002
+    d = tmp_path_factory.mktemp("gtp")
+    assert _map_error(col, corr.point_map, d) < 1.5
+    with pytest.raises(InvalidArgumentError, match="fine_search"):
+        correspond(a, b, config=replace(cfg, fine_search="kdtree"))
 
 
 def test_copy_spectrum_fine_gives_the_copy_the_full_meshes_eigenpairs(example):

@@ -294,3 +294,62 @@ def test_two_grid_eigenbasis_from_a_coarse_sphere_matches_arpack():
     np.testing.assert_array_equal(wn, w2)
     np.testing.assert_array_equal(Xn, X2)
     assert np.isnan(res_n) and np.isfinite(residuals[1])
+
+
+def test_two_grid_eigenbasis_in_single_precision_is_the_double_one():
+    """precision="single" (float32 factorisation, solves and products; turbo's one step): the
+    same eigenvalues and vectors as in float64 to ~1e-5, M-orthonormal in float64, and a first
+    vector constant enough that the area ratio of the maps is still read off it."""
+    from ilc.spectral.basis import interpolation_matrix, refined_eigenbasis
+    from ilc.spectral.convert import basis_area
+
+    coarse, fine = Shape(*icosphere(2), name="coarse"), Shape(*icosphere(4), name="fine")
+    L, M = fine.laplacian
+    mass = M.diagonal()
+    start = interpolation_matrix(coarse.vertices, fine.vertices) @ coarse.eigenbasis(33)[1]
+    shift = coarse.eigenbasis(33)[0][1]
+    wd, Xd, _ = refined_eigenbasis(L, M, start, 25, steps=1, tol=None, shift=shift, residual=False)
+    ws, Xs, _ = refined_eigenbasis(L, M, start, 25, steps=1, tol=None, shift=shift, residual=False,
+                                   precision="single")
+    assert Xs.dtype == np.float64 and ws.dtype == np.float64
+    np.testing.assert_allclose(ws[1:], wd[1:], rtol=1e-4)
+    np.testing.assert_allclose(Xs.T @ (mass[:, None] * Xs), np.eye(25), atol=1e-5)
+    overlap = np.linalg.svd(Xd[:, :16].T @ (mass[:, None] * Xs[:, :16]), compute_uv=False)
+    assert overlap.min() > 1 - 1e-5
+    area = float(mass.sum())
+    assert basis_area(Xs) == pytest.approx(area, rel=1e-4) and basis_area(Xd) == pytest.approx(area, rel=1e-6)
+    assert np.ptp(Xs[:, 0]) > np.ptp(Xd[:, 0])  # float32 leaves ripples the tolerance must allow
+    with pytest.raises(InvalidArgumentError):
+        refined_eigenbasis(L, M, start, 25, precision="half")
+
+
+def test_nested_two_grid_eigenbases_share_one_solve():
+    """nested_refined_eigenbases: the first basis is refined_eigenbasis' one step from the first
+    block, bit for bit; the second the one step from both blocks (same span), though only the
+    added block is solved; sizes that do not nest are refused."""
+    from ilc.spectral.basis import interpolation_matrix, nested_refined_eigenbases, refined_eigenbasis
+
+    coarse, fine = Shape(*icosphere(2), name="coarse"), Shape(*icosphere(4), name="fine")
+    L, M = fine.laplacian
+    mass = M.diagonal()
+    evals, evecs = coarse.eigenbasis(40)
+    start = interpolation_matrix(coarse.vertices, fine.vertices) @ evecs
+    for precision in ("double", "single"):
+        first, second = nested_refined_eigenbases(L, M, [start[:, :26], start[:, 26:]], [20, 30], evals[1],
+                                                  precision=precision)
+        _, alone, _ = refined_eigenbasis(L, M, start[:, :26], 20, steps=1, tol=None, shift=evals[1],
+                                         residual=False, precision=precision)
+        _, both, _ = refined_eigenbasis(L, M, start, 30, steps=1, tol=None, shift=evals[1], residual=False,
+                                        precision=precision)
+        np.testing.assert_array_equal(first, alone)
+        assert second.shape == (fine.n_vertices, 30)
+        np.testing.assert_allclose(second.T @ (mass[:, None] * second), np.eye(30), atol=1e-5)
+        # the first 25 (the complete multiplets l <= 4) span what the step from the whole start spans
+        overlap = np.linalg.svd(both[:, :25].T @ (mass[:, None] * second[:, :25]), compute_uv=False)
+        assert overlap.min() > 1 - 1e-5
+    with pytest.raises(InvalidArgumentError):
+        nested_refined_eigenbases(L, M, [start[:, :26], start[:, 26:]], [30, 20], evals[1])
+    with pytest.raises(InvalidArgumentError):
+        nested_refined_eigenbases(L, M, [start[:, :26]], [27], evals[1])
+    with pytest.raises(InvalidArgumentError):
+        nested_refined_eigenbases(L, M, [start[:, :26]], [20, 25], evals[1])

@@ -327,9 +327,10 @@ def match(
     turbo: bool = typer.Option(
         False, "--turbo", help="The default, named (wins over --fast and --coarse): copies of ~700 vertices that "
         "carry the full meshes' eigenpairs, no repair round, the reverse check only where the map scores "
-        "high or the choice was close, the chosen map fitted again with the landmarks' orientation, the final "
-        "map smoothed: ~5x pyFM's speed (median of ten pairs: FAUST_r 5.7x, TOSCA_r 5.2x), full lists FAUST_r "
-        "2.18 / TOSCA_r 2.90 (pyFM 6.62 / 5.21 on every third pair).",
+        "high or the choice was close, the chosen map fitted again with the landmarks' orientation and "
+        "refined to 130 eigenfunctions on the full meshes, the final map smoothed: ~5x pyFM's speed (median of "
+        "ten pairs: FAUST_r 5.9x, TOSCA_r 5.4x), full lists FAUST_r 2.10 / TOSCA_r 2.83 (pyFM 6.62 / 5.21 on "
+        "every third pair).",
     ),
     escalate: bool = typer.Option(
         False, "--escalate", help="Where the choice was a close call (a rival map within 5 % of the kept one's "

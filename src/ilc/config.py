@@ -25,6 +25,8 @@ REFINE_SAMPLINGS = ("fps", "grid")
 COPY_SPECTRA = ("own", "fine")
 #: ``PipelineConfig.fine_basis``
 FINE_BASES = ("two_grid", "arpack")
+#: ``PipelineConfig.fine_search``
+FINE_SEARCHES = ("auto", "cells")
 #: ``PipelineConfig.given_snap``
 GIVEN_SNAPS = ("surface", "nearest")
 #: ``PipelineConfig.reorient_keep`` and ``reorient_stage``
@@ -176,7 +178,19 @@ class PipelineConfig:
     continued): mean error x100 1.70 -> 1.59 / 1.57 / 1.56 on FAUST_r and 3.12 -> 3.03 / 3.00 /
     2.95 on TOSCA_r at 130 / 150 / 200, 19 of 20 and 19 of 21 pairs better at 150, for ~0.45 s
     of ZoomOut and ~0.8 s more for the larger eigenbases per pair (1.0 / 1.9 s at 200).
-    None: no polish (the maps of ``k_final``).
+    None: no polish (the maps of ``k_final``). With copies that carry the full meshes' spectrum
+    (``copy_spectrum="fine"``, :data:`TURBO`: 130) the copies are not polished
+    (:func:`copy_config`): the fine ZoomOut goes on to ``k_polish`` itself, on the second of two
+    nested one-step bases whose first, of ``k_final`` eigenvectors, the copies carry
+    (:func:`_nested_fine_eigenbases`: one float32 solve of the copy's first ``1.6 k_polish``
+    eigenvectors, the choice's basis from the first ``1.3 k_final`` of them). Nested, because
+    the choice on the copies moves with its basis: with the first 100 of a 150-vector basis
+    instead (full lists, 2026-12-25, scratch: code replaced by the nested bases) 8 FAUST_r / 28
+    TOSCA_r maps changed by > 0.5 (4 / 4 and 15 / 13 better / worse), FAUST_r 2.18 -> 2.55,
+    TOSCA_r 2.90 -> 3.13. :data:`TURBO` with it (130, ``fine_step`` 20, 1500 / 2000 samples,
+    ``fine_search="cells"``; ``*.turbo_polish.jsonl`` against ``*.turbo_smooth.jsonl``): FAUST_r
+    2.18 -> 2.10, TOSCA_r 2.90 -> 2.83, the maps right both ways 0.07 / 0.08 better, at the
+    same speed (README, "Polish on nested fine bases").
     ``polish``: "zoomout" (default) continues the kept map's ZoomOut; "bijective" runs
     :func:`ilc.spectral.refine.bijective_zoomout` instead (both directions at once, each point
     map pulled towards the inverse of the other; the reverse map starts from the adjoint, the
@@ -341,6 +355,12 @@ class PipelineConfig:
     speed against 5.2x / 5.3x with the copies' own eigenpairs, in the same run). The copy's own
     eigenvectors are then only the fine bases' start block: solved in float32 and not kept
     (:func:`_fine_eigenbasis`).
+    ``fine_search``: the fine ZoomOut's final nearest-neighbour search. "auto" (default): exact
+    (:func:`ilc.spectral.convert.nearest_neighbors`, "gemm"), approximate ("cells") on meshes both
+    larger than 10k vertices; "cells" (:data:`TURBO`): approximate at every size (at 5k vertices and 150
+    eigenfunctions 63 against 106 ms on random points; on turbo's maps polished to 150 of 20
+    FAUST_r / 21 TOSCA_r pairs, the choice fixed, mean error x100 1.576 -> 1.581 / 2.082 -> 2.082,
+    scratch).
     ``facing_neighbors``: wherever values pass between a mesh and its decimated copy (the full
     meshes' eigenvectors carried to the copies, the copies' eigenvectors that start the full
     meshes' bases, and the maps carried to the full meshes, :func:`lift_map`), a vertex takes
@@ -378,7 +398,8 @@ class PipelineConfig:
     :data:`TURBO` (``ilc match --escalate``), whose choices on the copies rest on such margins.
     Full lists with ``escalate={}`` (``benchmarks/escalation.py``, ``*.turbo_escalate.jsonl``):
     FAUST_r 2.18 -> 1.99, TOSCA_r 2.90 -> 2.86, 4 % of the pairs computed again, none worse by >
-    0.5, for 1.99x / 1.68x turbo's summed time; README, "Escalating close calls".
+    0.5, for 1.99x / 1.68x turbo's summed time; with turbo's polish (``*.turbo_polish_escalate.jsonl``)
+    2.10 -> 1.93 and 2.83 -> 2.81, 1.93x / 1.70x; README, "Escalating close calls".
     ``reorient_landmarks``: weight of each heat kernel map at the chosen landmarks in the 20x20
     map's orientation term, in a second fit of the chosen hypothesis only (0: no second fit; the
     WKS operators have weight 1, and the energies that choose among hypotheses see the WKS
@@ -497,6 +518,7 @@ class PipelineConfig:
     fine_step: int = 10
     fine_basis: str = "two_grid"
     fine_steps: int = 2
+    fine_search: str = "auto"
     copy_spectrum: str = "own"
     facing_neighbors: bool = False
     given_snap: str = "surface"
@@ -557,8 +579,11 @@ COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark
 #: on the product-form pairs (``reorient_landmarks``, ``reorient_forms``,
 #: ``*.turbo_reorient_product.jsonl``): FAUST_r 2.23, TOSCA_r 2.98; the figures above are without it.
 #: With the final map's smoothing too (``smooth_iterations``, every pipeline; ``*.turbo_smooth.jsonl``):
-#: FAUST_r 2.18, TOSCA_r 2.90.
+#: FAUST_r 2.18, TOSCA_r 2.90. Since 2026-12-25 polished after the choice (``k_polish`` 130 on
+#: nested fine bases, ``fine_step`` 20, 1500 / 2000 samples, ``fine_search="cells"``;
+#: ``*.turbo_polish.jsonl``): FAUST_r 2.10, TOSCA_r 2.83.
 TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_below": 0.95, "reverse_below_product": 1e-4,
          "reverse_close_call": (0.05, 0.2), "repair_rounds": 0, "veto_depth": 3, "fine_steps": 1,
          "refine_sampling": "grid", "copy_spectrum": "fine", "reorient_landmarks": 1.0,
-         "reorient_forms": ("product",)}
+         "reorient_forms": ("product",), "k_polish": 130, "fine_step": 20, "refine_samples": 1500,
+         "refine_target_samples": 2000, "fine_search": "cells"}

@@ -199,11 +199,13 @@ def score_assignments(ca: LandmarkCandidates, cb: LandmarkCandidates, slots: np.
     rot_mirror = (zb[None, :, None, :] * za[:, None, :, None]).reshape(na * nb, na * nb)
     np.fill_diagonal(rot, 0.0)  # within an assignment q_i == q_j only where i == j
     np.fill_diagonal(rot_mirror, 0.0)
-    qi, qj = q[:, :, None], q[:, None, :]
-    o = 1.0 - (np.abs(rot[qi, qj].sum(axis=2)) / (p - 1)).mean(axis=1)
-    o_mirror = 1.0 - (np.abs(rot_mirror[qi, qj].sum(axis=2)) / (p - 1)).mean(axis=1)
+    # (h, p, p) flat positions (q_i, q_j) in the tables: np.take on them is ~8x faster than
+    # indexing with the two index arrays (the same entries, so the same sums)
+    pq = q[:, :, None] * np.int64(na * nb) + q[:, None, :]
+    o = 1.0 - (np.abs(np.take(rot, pq).sum(axis=2)) / (p - 1)).mean(axis=1)
+    o_mirror = 1.0 - (np.abs(np.take(rot_mirror, pq).sum(axis=2)) / (p - 1)).mean(axis=1)
     misfit = np.abs(ca.geodesic[:, None, :, None] - cb.geodesic[None, :, None, :]).reshape(na * nb, na * nb)
-    g = misfit[qi, qj].sum(axis=(1, 2)) / (p * (p - 1))
+    g = np.take(misfit, pq).sum(axis=(1, 2)) / (p * (p - 1))
     hks = (np.linalg.norm(ca.hks[:, None, :] - cb.hks[None, :, :], axis=2) / np.sqrt(ca.hks.shape[1])).ravel()
     c = hks[q].mean(axis=1)
     if np.all(np.isfinite(ca.scores)) and np.all(np.isfinite(cb.scores)):

@@ -19,6 +19,12 @@ CELL_SEARCH_ABOVE = 10_000
 #: ``fine_basis="two_grid"``: start block size over k, and the residual above which ARPACK takes over
 TWO_GRID_FACTOR = 1.3
 TWO_GRID_TOLERANCE = 0.2
+#: the polish basis of :func:`_nested_fine_eigenbases`: start block size over ``k_polish``. At
+#: 1.3 (as the others) turbo's full lists came out at FAUST_r 2.12 / TOSCA_r 2.95 with the limb-tip
+#: landmarks of TOSCA_r's humans placed worse (right at 0.1 sqrt(area) 0.915 -> 0.900); at 1.6
+#: 2.10 / 2.83, 0.906 (scratch and ``*.turbo_polish.jsonl``), the error of an upper eigenvector
+#: shrinking by about lambda_i / lambda_(m+1) in the one step; same speed
+NESTED_POLISH_FACTOR = 1.6
 
 
 def _refine_samples(shape: Shape, n: int, seed: int, how: str = "fps") -> np.ndarray:
@@ -93,10 +99,20 @@ def coarse_copy(shape: Shape, config: PipelineConfig | None = None) -> Shape:
     copy = decimated_copy(shape, cfg)
     if cfg.copy_spectrum != "fine" or copy is shape:
         return copy
-    k = min(cfg.k_polish or cfg.k_final, shape.n_vertices - 1, copy.n_vertices - 1)
+    # k_final eigenpairs, the choice's; k_polish in the key: its nested bases start the same
+    # solve from more of the copy's eigenvectors (_nested_fine_eigenbases)
+    k = min(cfg.k_final, shape.n_vertices - 1, copy.n_vertices - 1)
     return shape.memo("coarse_copy_fine_spectrum",
-                      (cfg.coarse_vertices, k, cfg.fine_basis, cfg.fine_steps, cfg.facing_neighbors),
+                      (cfg.coarse_vertices, k, cfg.k_polish, cfg.fine_basis, cfg.fine_steps, cfg.facing_neighbors),
                       lambda: _with_fine_spectrum(shape, copy, k, cfg))
+
+
+def copy_config(config: PipelineConfig) -> PipelineConfig:
+    """The settings of the choice made on the decimated copies: ``config`` without ``k_polish``
+    where the copies carry the full meshes' spectrum (``copy_spectrum="fine"``), whose fine
+    ZoomOut goes on to ``k_polish`` itself from the map chosen at ``k_final``; ``config``
+    otherwise (those copies' own polish is part of their recorded results)."""
+    return replace(config, k_polish=None) if config.copy_spectrum == "fine" else config
 
 
 def _with_fine_spectrum(shape: Shape, copy: Shape, k: int, cfg: PipelineConfig) -> Shape:
@@ -104,9 +120,10 @@ def _with_fine_spectrum(shape: Shape, copy: Shape, k: int, cfg: PipelineConfig) 
     (``PipelineConfig.copy_spectrum="fine"``).
 
     The full mesh's eigenvectors (:func:`_fine_eigenbasis`, the basis its last ZoomOut uses
-    anyway) are interpolated to the copy's vertices (inverse squared distances to the 4 nearest
-    full vertices) and made orthonormal in the copy's mass by a Cholesky factor (each vector
-    mixed with the ones before it only); the eigenvalues are the full mesh's Rayleigh quotients.
+    anyway, or with ``k_polish`` the first of its nested bases) are interpolated to the copy's
+    vertices (inverse squared distances to the 4 nearest full vertices) and made orthonormal in
+    the copy's mass by a Cholesky factor (each vector mixed with the ones before it only); the
+    eigenvalues are the full mesh's Rayleigh quotients.
     """
     import scipy.linalg as sla
 
@@ -246,6 +263,9 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
         return shape.eigenbasis(k)[1]
 
     single = _copy_basis_is_start_only(cfg)
+    nested = _nested_sizes(shape, coarse, cfg) if single and cfg.fine_steps == 1 else None
+    if nested is not None and k in nested[0]:
+        return _nested_fine_eigenbases(shape, coarse, nested, cfg)[nested[0].index(k)]
 
     def solve():
         from .spectral.basis import interpolation_matrix, laplacian_eigenbasis, refined_eigenbasis
@@ -269,6 +289,43 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
 
     return shape.memo("two_grid_eigenbasis", (k, coarse.n_vertices, cfg.fine_steps, single, cfg.facing_neighbors),
                       solve, max_entries=4)
+
+
+def _nested_sizes(shape: Shape, coarse: Shape, cfg: PipelineConfig):
+    """``((k_final, k_polish), (m_final, m_polish))`` where the fine bases of a one-step copy
+    spectrum come in two nested sizes (:func:`_nested_fine_eigenbases`), else None."""
+    k1 = min(cfg.k_final, shape.n_vertices - 1, coarse.n_vertices - 1)
+    k2 = min(cfg.k_polish or 0, shape.n_vertices - 1)
+    m1 = _fine_basis_size(coarse, k1)
+    m2 = min(int(np.ceil(NESTED_POLISH_FACTOR * k2)), coarse.n_vertices - 1)
+    if k2 <= k1 or m2 < k2 or m1 < k1:
+        return None
+    return (k1, k2), (m1, m2)
+
+
+def _nested_fine_eigenbases(shape: Shape, coarse: Shape, sizes, cfg: PipelineConfig) -> list:
+    """The one-step fine bases of ``k_final`` (the copy's spectrum, the choice's) and
+    ``k_polish`` (the final ZoomOut's) eigenvectors from one float32 solve of the copy's first
+    ``NESTED_POLISH_FACTOR x k_polish`` eigenvectors: the first from the first ``1.3 k_final``
+    of them, the step :func:`_fine_eigenbasis` takes without ``k_polish`` (in float32, and its
+    start differs by the float32 eigensolver's ~4e-4 between the two subset sizes), the second
+    from all of them, at the cost of the added block's solve
+    (:func:`ilc.spectral.basis.nested_refined_eigenbases`)."""
+    (k1, k2), (m1, m2) = sizes
+
+    def solve():
+        from .spectral.basis import interpolation_matrix, laplacian_eigenbasis, nested_refined_eigenbases
+
+        coarse_evals, coarse_evecs = laplacian_eigenbasis(*coarse.laplacian, m2, precision="single")
+        start = interpolation_matrix(coarse.vertices, shape.vertices, **_normals(coarse, shape, cfg)) @ coarse_evecs
+        try:
+            return nested_refined_eigenbases(*shape.laplacian, [start[:, :m1], start[:, m1:]], [k1, k2],
+                                             shift=coarse_evals[1], precision="single")
+        except np.linalg.LinAlgError:  # a start block without full rank: solve from scratch
+            return [shape.eigenbasis(k1)[1], shape.eigenbasis(k2)[1]]
+
+    return shape.memo("nested_two_grid_eigenbases", (k1, k2, coarse.n_vertices, cfg.facing_neighbors), solve,
+                      max_entries=2)
 
 
 def _fine_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map,
@@ -295,8 +352,9 @@ def _fine_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target:
     mass = np.asarray(source.laplacian[1].diagonal()).ravel()
     C0 = fmap_from_pointmap(p2p, et[:, :k0], es[:, :k0], mass)
     # the final map's all-pairs search dominates on large meshes (31 s of ~60 at 80k vertices):
-    # there, the approximate cell search (99.9 % the same vertices, 12-24x faster; nearest_neighbors)
+    # there, the approximate cell search (99.9 % the same vertices, 12-24x faster; nearest_neighbors);
+    # fine_search="cells" everywhere (at 5k vertices and 150 eigenfunctions 63 against 106 ms)
     large = min(source.n_vertices, target.n_vertices) > CELL_SEARCH_ABOVE
     return _zoomout_to(source, target, C0, et, es, mass, k, seed, replace(cfg, zoomout_step=cfg.fine_step),
                        sampled=cfg.sampled_refine or method == "fast_zoomout",
-                       final_method="cells" if large else "auto")
+                       final_method="cells" if large or cfg.fine_search == "cells" else "auto")

@@ -65,14 +65,14 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .config import (COARSE_FAST, COARSE_VERTICES, COPY_SPECTRA, ENERGY_KEYS, FAST, FINE_BASES, GIVEN_SNAPS, METHODS,
-                     POLISHES, PRODUCT_WEIGHTS, REFINE_SAMPLINGS, REORIENT_KEEPS, REORIENT_STAGES, REVERSE_WEIGHTS,
-                     REVERSIBLE, TURBO, PipelineConfig)
+from .config import (COARSE_FAST, COARSE_VERTICES, COPY_SPECTRA, ENERGY_KEYS, FAST, FINE_BASES, FINE_SEARCHES,
+                     GIVEN_SNAPS, METHODS, POLISHES, PRODUCT_WEIGHTS, REFINE_SAMPLINGS, REORIENT_KEEPS,
+                     REORIENT_STAGES, REVERSE_WEIGHTS, REVERSIBLE, TURBO, PipelineConfig)
 from .errors import InvalidArgumentError, InvalidShapeError
 from .matching import SYMMETRY_ASSIGNMENTS
 from .multires import (_copy_basis_is_start_only, _fine_basis_size, _fine_k, _fine_map,
-                       _refine_samples, _snap, _zoomout_to, coarse_copy, decimated_copy, lift_map,
-                       surface_snap, wants_coarse_copy)
+                       _refine_samples, _snap, _zoomout_to, coarse_copy, copy_config, decimated_copy,
+                       lift_map, surface_snap, wants_coarse_copy)
 from .shape import Shape
 
 #: the public names; the settings (:mod:`ilc.config`) and the copies (:mod:`ilc.multires`) are
@@ -81,7 +81,7 @@ __all__ = [
     "correspond", "Correspondence", "PipelineConfig", "Selection", "select_hypothesis", "refine_map", "smoothed_map",
     "reverse_check", "reversed_map", "reverse_skipped", "close_call", "close_rivals",
     "METHODS", "REVERSIBLE", "POLISHES", "REFINE_SAMPLINGS", "COPY_SPECTRA", "ENERGY_KEYS", "FINE_BASES",
-    "GIVEN_SNAPS", "REORIENT_KEEPS", "REORIENT_STAGES", "PRODUCT_WEIGHTS", "REVERSE_WEIGHTS", "COARSE_VERTICES",
+    "FINE_SEARCHES", "GIVEN_SNAPS", "REORIENT_KEEPS", "REORIENT_STAGES", "PRODUCT_WEIGHTS", "REVERSE_WEIGHTS", "COARSE_VERTICES",
     "FAST", "COARSE_FAST", "TURBO",
     "coarse_copy", "decimated_copy", "wants_coarse_copy", "lift_map",
 ]
@@ -1270,7 +1270,7 @@ def _correspond_checked(source: Shape, target: Shape, method: str, landmarks, se
                     def snap(copy, full, vertices):
                         return _snap(copy, full, vertices, cfg.facing_neighbors)
                 given = np.stack([snap(cs, source, pairs[:, 0]), snap(ct, target, pairs[:, 1])], axis=1)
-            corr = _correspond(cs, ct, method, given, seed, cfg, timer)
+            corr = _correspond(cs, ct, method, given, seed, copy_config(cfg), timer)
             with timer("fine"):
                 C, point_map = _fine_map(source, target, cs, ct, corr.point_map, method, seed, cfg)
                 point_map = np.asarray(point_map, dtype=np.int64)
@@ -1311,9 +1311,9 @@ def smoothed_map(source: Shape, target: Shape, point_map, config: PipelineConfig
 
 
 #: the fields of :class:`PipelineConfig` that name one of a few settings, with those settings
-_CHOICES = (("polish", POLISHES), ("fine_basis", FINE_BASES), ("refine_sampling", REFINE_SAMPLINGS),
-            ("given_snap", GIVEN_SNAPS), ("reorient_keep", REORIENT_KEEPS), ("reorient_stage", REORIENT_STAGES),
-            ("copy_spectrum", COPY_SPECTRA))
+_CHOICES = (("polish", POLISHES), ("fine_basis", FINE_BASES), ("fine_search", FINE_SEARCHES),
+            ("refine_sampling", REFINE_SAMPLINGS), ("given_snap", GIVEN_SNAPS), ("reorient_keep", REORIENT_KEEPS),
+            ("reorient_stage", REORIENT_STAGES), ("copy_spectrum", COPY_SPECTRA))
 #: the whole-number fields of :class:`PipelineConfig` checked up front, with their least and most
 #: values (None: no most; ``sign_inits``: 2 ** sign_inits starts are screened)
 _COUNTS = (("fine_steps", 1, None), ("smooth_iterations", 0, None), ("sign_inits", 0, 8), ("sign_keep", 1, None))

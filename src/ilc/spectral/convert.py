@@ -172,7 +172,10 @@ def basis_area(evecs) -> float | None:
     """
     col = np.asarray(evecs[:, 0], dtype=np.float64)
     mean = float(np.mean(col))
-    if mean == 0.0 or float(np.max(np.abs(col - mean))) > 1e-6 * abs(mean):
+    # 1e-4: bases refined in float32 (refined_eigenbasis, precision="single") keep ripples of
+    # ~1e-5 on the constant vector; ARPACK's are ~1e-8. Taken as not constant, the area ratio
+    # would be dropped (FAUST_r turbo maps 0.05 worse on average, two bodies turned round).
+    if mean == 0.0 or float(np.max(np.abs(col - mean))) > 1e-4 * abs(mean):
         return None
     return 1.0 / (mean * mean)
 
