@@ -298,7 +298,7 @@ def _nested_sizes(shape: Shape, coarse: Shape, cfg: PipelineConfig):
     k2 = min(cfg.k_polish or 0, shape.n_vertices - 1)
     m1 = _fine_basis_size(coarse, k1)
     m2 = min(int(np.ceil(NESTED_POLISH_FACTOR * k2)), coarse.n_vertices - 1)
-    if k2 <= k1 or m2 < k2 or m1 < k1:
+    if k2 <= k1 or m2 < k2 or m1 < k1 or m2 <= m1:  # (m2 <= m1: a copy too small to add a block)
         return None
     return (k1, k2), (m1, m2)
 
