@@ -305,7 +305,7 @@ def match(
     accurate: bool = typer.Option(
         False, "--accurate", help="Every choice at full resolution (the library's default PipelineConfig()): "
         "the most accurate setting (full lists FAUST_r 1.76 / TOSCA_r 2.49 before the smoothing, against the "
-        "default's 2.18 / 2.90), "
+        "default's 2.10 / 2.83), "
         "about 7-14 s on a 5k pair, slower than pyFM (0.7x its speed).",
     ),
     fast: bool = typer.Option(
