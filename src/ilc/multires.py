@@ -268,14 +268,10 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
         return _nested_fine_eigenbases(shape, coarse, nested, cfg)[nested[0].index(k)]
 
     def solve():
-        from .spectral.basis import interpolation_matrix, laplacian_eigenbasis, refined_eigenbasis
+        from .spectral.basis import refined_eigenbasis
 
         L, M = shape.laplacian
-        if single:
-            coarse_evals, coarse_evecs = laplacian_eigenbasis(*coarse.laplacian, m, precision="single")
-        else:
-            coarse_evals, coarse_evecs = coarse.eigenbasis(m)
-        start = interpolation_matrix(coarse.vertices, shape.vertices, **_normals(coarse, shape, cfg)) @ coarse_evecs
+        coarse_evals, start = _two_grid_start(shape, coarse, m, single, cfg)
         # fine_steps=1: that one step, kept whatever its residual (~0.25 on FAUST_r shapes, so not
         # computed), its shift the copy's first eigenvalue (no Rayleigh-Ritz of the start needed)
         one = cfg.fine_steps == 1
@@ -289,6 +285,20 @@ def _fine_eigenbasis(shape: Shape, coarse: Shape, k: int, cfg: PipelineConfig) -
 
     return shape.memo("two_grid_eigenbasis", (k, coarse.n_vertices, cfg.fine_steps, single, cfg.facing_neighbors),
                       solve, max_entries=4)
+
+
+def _two_grid_start(shape: Shape, coarse: Shape, m: int, single: bool, cfg: PipelineConfig):
+    """``coarse``'s first ``m`` eigenvalues and its eigenvectors interpolated to ``shape``, the
+    start block of a two-grid basis: solved in float32 and not kept on the copy where ``single``
+    (:func:`_copy_basis_is_start_only`), else the copy's own (kept) eigenbasis."""
+    from .spectral.basis import interpolation_matrix, laplacian_eigenbasis
+
+    if single:
+        coarse_evals, coarse_evecs = laplacian_eigenbasis(*coarse.laplacian, m, precision="single")
+    else:
+        coarse_evals, coarse_evecs = coarse.eigenbasis(m)
+    to_shape = interpolation_matrix(coarse.vertices, shape.vertices, **_normals(coarse, shape, cfg))
+    return coarse_evals, to_shape @ coarse_evecs
 
 
 def _nested_sizes(shape: Shape, coarse: Shape, cfg: PipelineConfig):
@@ -314,10 +324,9 @@ def _nested_fine_eigenbases(shape: Shape, coarse: Shape, sizes, cfg: PipelineCon
     (k1, k2), (m1, m2) = sizes
 
     def solve():
-        from .spectral.basis import interpolation_matrix, laplacian_eigenbasis, nested_refined_eigenbases
+        from .spectral.basis import nested_refined_eigenbases
 
-        coarse_evals, coarse_evecs = laplacian_eigenbasis(*coarse.laplacian, m2, precision="single")
-        start = interpolation_matrix(coarse.vertices, shape.vertices, **_normals(coarse, shape, cfg)) @ coarse_evecs
+        coarse_evals, start = _two_grid_start(shape, coarse, m2, True, cfg)
         try:
             return nested_refined_eigenbases(*shape.laplacian, [start[:, :m1], start[:, m1:]], [k1, k2],
                                              shift=coarse_evals[1], precision="single")

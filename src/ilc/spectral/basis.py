@@ -35,11 +35,10 @@ def laplacian_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, k: int, seed: int = 0, 
     evals : (k,) float64, ascending (first ~0)
     evecs : (n, k) float64, M-orthonormal
     """
-    if precision not in ("double", "single"):
-        raise InvalidArgumentError(f"precision must be 'double' or 'single', got {precision!r}")
+    dtype = _precision_dtype(precision)
     n = L.shape[0]
     if n <= DENSE_FACTOR * k:
-        return _dense_eigenbasis(L, M, k, np.float32 if precision == "single" else np.float64)
+        return _dense_eigenbasis(L, M, k, dtype)
     v0 = np.random.default_rng(seed).standard_normal(n)
     # shift-invert around a small negative sigma: L - sigma M is positive definite
     sigma = -1e-8 * abs(L.diagonal()).mean()
@@ -226,11 +225,7 @@ def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int
         The largest relative residual of the ``k`` pairs returned (the first, ~0, excluded);
         nan where ``residual`` is False and ``tol`` None.
     """
-    from ..errors import InvalidArgumentError
-
-    if precision not in ("double", "single"):
-        raise InvalidArgumentError(f"precision must be 'double' or 'single', got {precision!r}")
-    dtype = np.float32 if precision == "single" else np.float64
+    dtype = _precision_dtype(precision)
     X = np.asarray(start, dtype=np.float64)
     m = X.shape[1]
     if not 1 <= k <= m or steps < 1:
@@ -290,17 +285,13 @@ def nested_refined_eigenbases(L: sp.spmatrix, M: sp.spmatrix, blocks, ks, shift:
     -------
     list of (n, ks[i]) float64, M-orthonormal
     """
-    from ..errors import InvalidArgumentError
-
-    if precision not in ("double", "single"):
-        raise InvalidArgumentError(f"precision must be 'double' or 'single', got {precision!r}")
+    dtype = _precision_dtype(precision)
     if len(blocks) != len(ks) or not len(ks):
         raise InvalidArgumentError("need one k per block, at least one")
     sizes = np.cumsum([np.shape(b)[1] for b in blocks])
     if any(not 1 <= k <= m for k, m in zip(ks, sizes)) or list(ks) != sorted(ks):
         raise InvalidArgumentError(f"need ascending 1 <= ks[i] <= the start's size, got ks={list(ks)}, "
                                    f"sizes={sizes.tolist()}")
-    dtype = np.float32 if precision == "single" else np.float64
     mass = np.asarray(M.diagonal()).ravel()
     L_solve, mass_solve = _in_precision(L, mass, dtype)
     lu = _shifted_factor(L, M, shift, dtype)
@@ -312,6 +303,13 @@ def nested_refined_eigenbases(L: sp.spmatrix, M: sp.spmatrix, blocks, ks, shift:
         else:  # the later bases: only the k vectors kept, combined in the solves' precision
             out.append(_ritz(L_solve, mass_solve, np.hstack(solved), keep=k, combine=dtype)[1])
     return out
+
+
+def _precision_dtype(precision: str):
+    """The dtype of a ``precision`` argument ("double" or "single"); anything else refused."""
+    if precision not in ("double", "single"):
+        raise InvalidArgumentError(f"precision must be 'double' or 'single', got {precision!r}")
+    return np.float32 if precision == "single" else np.float64
 
 
 def _in_precision(L, mass, dtype):
