@@ -123,7 +123,7 @@ def test_turbo_chooses_on_small_copies_and_stays_accurate(example, auto, tmp_pat
     # k_polish for the last ZoomOut), kept under their own key, and the copies the choice was
     # made on carry the first (copy_spectrum="fine")
     # (their start block, the plain copy's eigenvectors, solved in float32 and not kept on it)
-    assert (100, 130, ns, False) in a.__dict__["_memo"]["nested_two_grid_eigenbases"]
+    assert (100, 130, ns, 1, False) in a.__dict__["_memo"]["nested_two_grid_eigenbases"]
     assert decimated_copy(a, PipelineConfig(**TURBO)).__dict__.get("_eigenbasis") is None
     carried = list(a.__dict__["_memo"]["coarse_copy_fine_spectrum"].values())
     assert len(carried) == 1 and carried[0].eigenbasis_given and carried[0].n_vertices == ns
@@ -344,7 +344,7 @@ def test_turbo_polish_refines_on_nested_fine_bases_after_the_choice(example, tmp
     corr = correspond(a, b, config=cfg)
     assert corr.fmap.shape == (130, 130) and "polish" not in corr.timings
     ns = corr.resolution[0]
-    first, second = a.__dict__["_memo"]["nested_two_grid_eigenbases"][(100, 130, ns, False)]
+    first, second = a.__dict__["_memo"]["nested_two_grid_eigenbases"][(100, 130, ns, 1, False)]
     assert first.shape == (a.n_vertices, 100) and second.shape == (a.n_vertices, 130)
     carried = coarse_copy(a, cfg)
     assert carried.eigenbasis(100)[1].shape == (ns, 100)
@@ -528,6 +528,11 @@ def test_bad_arguments(example):
         correspond(a, b, config=PipelineConfig(refine_sampling="random"))
     with pytest.raises(InvalidArgumentError):
         correspond(a, b, config=PipelineConfig(copy_spectrum="borrowed", **COARSE))
+    with pytest.raises(InvalidArgumentError, match="polish_steps"):
+        correspond(a, b, config=PipelineConfig(polish_steps=0))
+    for tie in ((0.05,), (0.05, 1.0), (-0.1, 0.8), "close"):
+        with pytest.raises(InvalidArgumentError, match="turned_round_tiebreak"):
+            correspond(a, b, config=PipelineConfig(turned_round_tiebreak=tie))
     from ilc import Shape
 
     from .conftest import icosphere
@@ -626,20 +631,25 @@ def test_curvature_term_rejects_the_turned_round_map(faust, pair, tmp_path_facto
 
 
 def test_a_close_call_shows_the_right_map_among_the_alternatives(faust, tmp_path_factory):
-    """FAUST_r tr_reg_032 -> tr_reg_096 at the default landmark weight (5): the refined map
-    without landmarks, the body turned round (~52), wins the recheck by < 1 % of the score
-    (benchmarks/results/FAUST_r.auto_lw5.w*.jsonl; at 10 the forward map was right). The
-    failure is not hidden: the right map is the first alternative, scored within 2 % and
-    sending most vertices elsewhere, and its map is returned in ``alternative_maps``."""
+    """FAUST_r tr_reg_032 -> tr_reg_096 at the default landmark weight (5), without the curvature
+    tie-break: the refined map without landmarks, the body turned round (~52), wins the recheck
+    by < 1 % of the score (benchmarks/results/FAUST_r.auto_lw5.w*.jsonl; at 10 the forward map
+    was right). The failure is not hidden: the right map is the first alternative, scored within
+    2 % and sending most vertices elsewhere, and its map is returned in ``alternative_maps``.
+    With the tie-break (the default) the two change places."""
 
     a, b = faust.shape("tr_reg_032"), faust.shape("tr_reg_096")
     gt = GroundTruthDistances(b, faust.correspondence("tr_reg_096"), "test-tr_reg_096", tmp_path_factory.mktemp("gt6b"))
     error = lambda point_map: 100 * map_error(point_map, faust.correspondence("tr_reg_032"), gt)  # noqa: E731
-    corr = correspond(a, b, config=ONE_WAY)
+    corr = correspond(a, b, config=replace(ONE_WAY, turned_round_tiebreak=None))
     assert corr.hypothesis == "none" and error(corr.point_map) > 40
     rival = corr.alternatives[0]
     assert rival["score"] < 1.02 * corr.score and rival["disagreement"] > 0.5
     assert error(corr.alternative_maps[0][1]) < 5.0
+    mended = correspond(a, b, config=ONE_WAY)
+    assert error(mended.point_map) < 5.0 and mended.repairs == ["curvature tie-break"]
+    turned = [i for i, alt in enumerate(mended.alternatives) if alt["name"] == "none"]
+    assert turned and error(mended.alternative_maps[turned[0]][1]) > 40
 
 
 @pytest.mark.parametrize("pair", [("michael13", "michael7"), ("michael10", "michael9")])
@@ -829,6 +839,64 @@ def test_distortion_veto_goes_further_where_far_fewer_triangles_turn(monkeypatch
     limb = entry("limb", 0.06)
     assert veto([kept, limb], kept, cfg) is limb
     assert veto([kept, limb], kept, PipelineConfig(distortion_veto=0.65, veto_flip_tier=None)) is kept
+
+
+def test_turned_round_tiebreak_lets_curvature_decide_only_between_a_map_and_its_turned_body(monkeypatch):
+    """``turned_round_tiebreak`` on its own (disagreements stubbed): a rival replaces the kept map
+    only where it sends most probed vertices elsewhere (the body turned round), scores within
+    the margin of it either way, and has the lower curvature residual; among several such
+    rivals, the lowest curvature wins."""
+    import ilc.pipeline as pipeline
+
+    disagreement = {"turned": 0.99, "lowest": 0.95, "limb": 0.3}
+    monkeypatch.setattr(pipeline, "_disagreement", lambda s, t, a, b, seed, radius: disagreement[a])
+
+    def entry(name, score, curvature):
+        return (None, name, {"curvature": curvature}, {"name": name}, score)
+
+    cfg = PipelineConfig(turned_round_tiebreak=(0.05, 0.8))
+
+    def tiebreak(rivals, kept, config=cfg):
+        return pipeline._turned_round_tiebreak(None, None, rivals, kept, 0, config)
+
+    kept = entry("kept", 1.00, 0.024)
+    turned = entry("turned", 0.995, 0.022)
+    assert tiebreak([turned], kept) is turned
+    assert tiebreak([entry("turned", 1.04, 0.022)], kept)[1] == "turned"  # within the margin above
+    assert tiebreak([entry("turned", 1.06, 0.022)], kept) is kept  # a clear loss on the energy
+    assert tiebreak([entry("turned", 0.90, 0.022)], kept) is kept  # a clear win the guards refused
+    assert tiebreak([entry("turned", 1.0, 0.026)], kept) is kept  # curvature prefers the kept map
+    assert tiebreak([entry("limb", 1.0, 0.010)], kept) is kept  # not a turned body: the energy's call
+    lowest = entry("lowest", 1.01, 0.018)
+    assert tiebreak([turned, lowest], kept) is lowest
+    assert tiebreak([entry("turned", 1.0, float("nan"))], kept) is kept
+    # the product form: the margin is on the ratio
+    assert tiebreak([entry("turned", 1.03e-5, 0.022)], entry("kept", 1e-5, 0.024),
+                    replace(cfg, energy_form="product"))[1] == "turned"
+
+
+@pytest.mark.parametrize("pipeline, pair", [("turbo", ("tr_reg_006", "tr_reg_032")),
+                                            ("accurate", ("tr_reg_032", "tr_reg_096"))])
+def test_turned_round_tiebreak_turns_a_turned_body_back(faust, pipeline, pair, tmp_path_factory):
+    """The two FAUST_r maps the tie-break mends on the full lists. tr_reg_006 -> tr_reg_032 under
+    ``TURBO``: the kept map is the body turned round (error ~54) and its turned rival, the right
+    map, scores 0.5 % lower but is kept out by the guards; with the tie-break its lower curvature
+    residual wins (``*.turbo_polish.jsonl`` against ``*.turbo_tiebreak.jsonl``). tr_reg_032 ->
+    tr_reg_096 under the default: the forward run's map turns back, and the reverse check then
+    keeps the reverse run's, the same map (``*.auto_tiebreak.jsonl``)."""
+    from ilc.pipeline import TURBO
+
+    settings = TURBO if pipeline == "turbo" else {}
+    a, b = faust.shape(pair[0]), faust.shape(pair[1])
+    gt = GroundTruthDistances(b, faust.correspondence(pair[1]), f"test-{pair[1]}", tmp_path_factory.mktemp("gt"))
+    vts = faust.correspondence(pair[0])
+    without = correspond(a, b, config=PipelineConfig(**settings, turned_round_tiebreak=None))
+    assert 100 * map_error(without.point_map, vts, gt) > 40  # the failure it fixes
+    corr = correspond(a, b, config=PipelineConfig(**settings))  # on by default
+    assert 100 * map_error(corr.point_map, vts, gt) < 5
+    if pipeline == "turbo":
+        assert corr.repairs == ["curvature tie-break"]
+        assert any(alt["name"] == without.hypothesis and alt["disagreement"] > 0.8 for alt in corr.alternatives)
 
 
 def test_duplicate_contenders_are_refined_once(sphere_shape):

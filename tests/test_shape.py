@@ -347,6 +347,22 @@ def test_nested_two_grid_eigenbases_share_one_solve():
         # the first 25 (the complete multiplets l <= 4) span what the step from the whole start spans
         overlap = np.linalg.svd(both[:, :25].T @ (mass[:, None] * second[:, :25]), compute_uv=False)
         assert overlap.min() > 1 - 1e-5
+    # more steps for the last basis only: the first stays bit for bit, the last gets closer to
+    # the eigenvectors (relative residual |L v - (v.L v) M v| / |(v.L v) M v|, largest of the 29
+    # non-constant ones)
+    def residual(V):
+        V = V[:, 1:]
+        lam = np.einsum("ij,ij->j", V, L @ V)
+        return float(np.max(np.linalg.norm(L @ V - mass[:, None] * V * lam, axis=0)
+                            / np.linalg.norm(mass[:, None] * V * np.maximum(lam, 1e-12), axis=0)))
+
+    one = nested_refined_eigenbases(L, M, [start[:, :26], start[:, 26:]], [20, 30], evals[1])
+    two = nested_refined_eigenbases(L, M, [start[:, :26], start[:, 26:]], [20, 30], evals[1], last_steps=2)
+    np.testing.assert_array_equal(one[0], two[0])
+    np.testing.assert_allclose(two[1].T @ (mass[:, None] * two[1]), np.eye(30), atol=1e-8)
+    assert residual(two[1]) < 0.2 * residual(one[1])
+    with pytest.raises(InvalidArgumentError):
+        nested_refined_eigenbases(L, M, [start[:, :26], start[:, 26:]], [20, 30], evals[1], last_steps=0)
     with pytest.raises(InvalidArgumentError):
         nested_refined_eigenbases(L, M, [start[:, :26], start[:, 26:]], [30, 20], evals[1])
     with pytest.raises(InvalidArgumentError):

@@ -304,8 +304,8 @@ def match(
     ),
     accurate: bool = typer.Option(
         False, "--accurate", help="Every choice at full resolution (the library's default PipelineConfig()): "
-        "the most accurate setting (full lists FAUST_r 1.76 / TOSCA_r 2.49 before the smoothing, against the "
-        "default's 2.10 / 2.83), "
+        "the most accurate setting (full lists FAUST_r 1.57 / TOSCA_r 2.45, against the "
+        "default's 1.93 / 2.83), "
         "about 7-14 s on a 5k pair, slower than pyFM (0.7x its speed).",
     ),
     fast: bool = typer.Option(
@@ -322,15 +322,16 @@ def match(
     coarse: bool = typer.Option(
         False, "--coarse", help="--accurate with every choice made on copies decimated to ~1500 vertices, the "
         "map then refined on the full meshes (ZoomOut methods): 1.4-2.7x faster than --accurate, less "
-        "accurate on the benchmarks (FAUST_r 1.93 / TOSCA_r 3.25 against 1.76 / 2.49).",
+        "accurate on the benchmarks (FAUST_r 1.93 / TOSCA_r 3.25 against --accurate's 1.76 / 2.49, both before "
+        "the final smoothing).",
     ),
     turbo: bool = typer.Option(
         False, "--turbo", help="The default, named (wins over --fast and --coarse): copies of ~700 vertices that "
         "carry the full meshes' eigenpairs, no repair round, the reverse check only where the map scores "
         "high or the choice was close, the chosen map fitted again with the landmarks' orientation and "
-        "refined to 130 eigenfunctions on the full meshes, the final map smoothed: ~5x pyFM's speed (median of "
-        "ten pairs: FAUST_r 5.9x, TOSCA_r 5.4x), full lists FAUST_r 2.10 / TOSCA_r 2.83 (pyFM 6.62 / 5.21 on "
-        "every third pair).",
+        "refined to 130 eigenfunctions on the full meshes, a tie with the body turned round settled by "
+        "curvature, the final map smoothed: ~5x pyFM's speed (median of ten pairs: FAUST_r 5.5x, TOSCA_r "
+        "5.6x), full lists FAUST_r 1.93 / TOSCA_r 2.83 (pyFM 6.62 / 5.21 on every third pair).",
     ),
     escalate: bool = typer.Option(
         False, "--escalate", help="Where the choice was a close call (a rival map within 5 % of the kept one's "

@@ -118,6 +118,26 @@ class PipelineConfig:
     The veto runs after the repair round: before it, it replaced a map with one limb pair
     exchanged, which the repair fixes, by a turned-round body that keeps distances better than
     the unrepaired map (tr_reg_007 -> tr_reg_049 under ICP, 3.8 -> 52.2).
+    ``turned_round_tiebreak``: (margin, share). After the veto, a refined rival that sends more
+    than ``share`` of 300 probed source vertices more than 0.05 sqrt(area) away from the kept
+    map's images (the kept body turned round, or the kept map the rival's turned round;
+    ``Correspondence.alternatives``' ``disagreement``) and scores within ``margin`` of it either
+    way replaces it where its mean-curvature residual is lower (``repairs``: "curvature
+    tie-break"). The summed energy cannot settle such a tie: distortion, coverage and turned
+    triangles hardly see a body turned round, while the curvature residual was lower for the
+    right map in 37 of 37 FAUST_r pairs with both (``benchmarks/energy_terms.py``). In the
+    records of both pipelines (turbo ``*.turbo_polish.jsonl``, the default ``*.auto_lw5.w*`` /
+    ``*.auto_gate.jsonl``) every turned-round rival within 0.05 was told right by curvature (3
+    of 3: tr_reg_075 -> tr_reg_077 kept, tr_reg_006 -> tr_reg_032 and tr_reg_032 -> tr_reg_096
+    turned back), and 16 of 17 within 0.2; the one miss (tr_reg_004 -> tr_reg_051, the
+    default) had scored 14 % lower and been refused by the guards, hence a margin both ways.
+    (0.05, 0.8) (default, every pipeline), full lists: :data:`TURBO` (``*.turbo_tiebreak.jsonl``)
+    FAUST_r 2.10 -> 1.93 (tr_reg_006 -> tr_reg_032 54.3 -> 2.9, no other map changed), TOSCA_r
+    2.83, every map the same (it never fired); the default (``*.auto_tiebreak.jsonl``, with the
+    final smoothing too, against ``*.auto_lw5.w*`` / ``*.auto_gate.jsonl`` made before it)
+    FAUST_r 1.76 -> 1.57 (tr_reg_032 -> tr_reg_096 52.2 -> 2.1: the forward run's map turned
+    back, then the reverse check kept the reverse run's, the same map), TOSCA_r 2.49 -> 2.45, no
+    map worse by > 0.5. The other settings (``--fast``, ``--coarse``) were not rerun. None: off.
     ``symmetry_swaps``: the best few matcher assignments are also tried with the
     target side moved by the target's own landmark symmetry
     (:func:`ilc.matching.self_symmetry`), which proposes the turned-round
@@ -320,6 +340,13 @@ class PipelineConfig:
     TOSCA_r 3.25 (ARPACK 1.93 / 3.24), ``--coarse --fast`` 1.73 / 3.30 (1.71 / 3.28), no map
     changed by > 0.5; ``--coarse --fast`` 1.8x -> 2.2x pyFM's speed (``benchmarks/fine_basis.py``
     for the solvers alone: 1.6-2.6x faster than ARPACK at 5k-80k vertices).
+    ``polish_steps``: subspace-iteration steps of the polish basis where the fine bases come
+    nested (``k_polish`` with ``copy_spectrum="fine"``, :data:`TURBO`); the choice's basis keeps
+    its one step. 2 (scratch, turbo on every 5th pair, 60 FAUST_r / 57 TOSCA_r): the maps right
+    in both runs 1.700 -> 1.675 / 2.165 -> 2.095 x100 (an exact polish basis: 1.644 / 2.080),
+    no map changed by > 0.5 but two better, for ~6 % more time (TOSCA_r 9.4 -> 10.0 s over ten
+    pairs, median 5.4x -> 4.9x pyFM's speed, ``benchmarks/correspondence_speed.py --set
+    polish_steps=2``): below the speed target, so 1 (default) in :data:`TURBO`.
     ``fine_steps``: subspace-iteration steps of the "two_grid" bases. 2 (default): two, up to
     four while the residual exceeds ``0.2``, ARPACK beyond. 1 (:data:`TURBO`): exactly one, kept
     whatever its residual (~0.25 on FAUST_r shapes), the shift taken from the copy's first
@@ -399,7 +426,9 @@ class PipelineConfig:
     Full lists with ``escalate={}`` (``benchmarks/escalation.py``, ``*.turbo_escalate.jsonl``):
     FAUST_r 2.18 -> 1.99, TOSCA_r 2.90 -> 2.86, 4 % of the pairs computed again, none worse by >
     0.5, for 1.99x / 1.68x turbo's summed time; with turbo's polish (``*.turbo_polish_escalate.jsonl``)
-    2.10 -> 1.93 and 2.83 -> 2.81, 1.93x / 1.70x; README, "Escalating close calls".
+    2.10 -> 1.93 and 2.83 -> 2.81, 1.93x / 1.70x; README, "Escalating close calls". With the
+    curvature tie-break (``turned_round_tiebreak``) turbo alone reaches FAUST_r's 1.93:
+    the one map it mends, tr_reg_006 -> tr_reg_032, escalates either way (2.43 with it).
     ``reorient_landmarks``: weight of each heat kernel map at the chosen landmarks in the 20x20
     map's orientation term, in a second fit of the chosen hypothesis only (0: no second fit; the
     WKS operators have weight 1, and the energies that choose among hypotheses see the WKS
@@ -492,6 +521,7 @@ class PipelineConfig:
     distortion_veto: float | None = 0.65
     veto_depth: int = 5
     veto_flip_tier: tuple | None = (0.8, 0.6)
+    turned_round_tiebreak: tuple | None = (0.05, 0.8)
     curvature_in_verification: bool = True
     curvature_times: tuple = (0.0005, 0.002, 0.008, 0.03)
     coverage_weight: float = 1.0
@@ -518,6 +548,7 @@ class PipelineConfig:
     fine_step: int = 10
     fine_basis: str = "two_grid"
     fine_steps: int = 2
+    polish_steps: int = 1
     fine_search: str = "auto"
     copy_spectrum: str = "own"
     facing_neighbors: bool = False
@@ -581,7 +612,9 @@ COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark
 #: With the final map's smoothing too (``smooth_iterations``, every pipeline; ``*.turbo_smooth.jsonl``):
 #: FAUST_r 2.18, TOSCA_r 2.90. Since 2026-12-25 polished after the choice (``k_polish`` 130 on
 #: nested fine bases, ``fine_step`` 20, 1500 / 2000 samples, ``fine_search="cells"``;
-#: ``*.turbo_polish.jsonl``): FAUST_r 2.10, TOSCA_r 2.83.
+#: ``*.turbo_polish.jsonl``): FAUST_r 2.10, TOSCA_r 2.83. With the curvature tie-break between a
+#: map and its body turned round (``turned_round_tiebreak``, every pipeline's default since
+#: 2026-12-25; ``*.turbo_tiebreak.jsonl``): FAUST_r 1.93, TOSCA_r 2.83.
 TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_below": 0.95, "reverse_below_product": 1e-4,
          "reverse_close_call": (0.05, 0.2), "repair_rounds": 0, "veto_depth": 3, "fine_steps": 1,
          "refine_sampling": "grid", "copy_spectrum": "fine", "reorient_landmarks": 1.0,

@@ -329,12 +329,12 @@ def _nested_fine_eigenbases(shape: Shape, coarse: Shape, sizes, cfg: PipelineCon
         coarse_evals, start = _two_grid_start(shape, coarse, m2, True, cfg)
         try:
             return nested_refined_eigenbases(*shape.laplacian, [start[:, :m1], start[:, m1:]], [k1, k2],
-                                             shift=coarse_evals[1], precision="single")
+                                             shift=coarse_evals[1], precision="single", last_steps=cfg.polish_steps)
         except np.linalg.LinAlgError:  # a start block without full rank: solve from scratch
             return [shape.eigenbasis(k1)[1], shape.eigenbasis(k2)[1]]
 
-    return shape.memo("nested_two_grid_eigenbases", (k1, k2, coarse.n_vertices, cfg.facing_neighbors), solve,
-                      max_entries=2)
+    return shape.memo("nested_two_grid_eigenbases",
+                      (k1, k2, coarse.n_vertices, cfg.polish_steps, cfg.facing_neighbors), solve, max_entries=2)
 
 
 def _fine_map(source: Shape, target: Shape, coarse_source: Shape, coarse_target: Shape, coarse_map,

@@ -689,6 +689,48 @@ def _distortion_veto(source, target, done, best, cfg: PipelineConfig):
     return min(better, key=lambda x: x[0])[1] if better else best
 
 
+def _turned_round_tiebreak(source, target, rivals, kept, seed: int, cfg: PipelineConfig):
+    """A refined rival that is the kept map's body turned round and scores within a hair of it
+    takes its place where its mean-curvature residual is lower (``turned_round_tiebreak``).
+
+    ``rivals`` and ``kept``: (C, p2p, energy, hypothesis, score), as in :func:`_distortion_veto`.
+    A rival counts as turned round where it sends more than ``share`` of the
+    :func:`_vertex_probe` vertices more than 0.05 sqrt(area) away from the kept map's images
+    (:func:`_disagreement`, the ``alternatives``' figure), and as a tie where its score is within
+    ``margin`` of the kept one's either way (:func:`_relative_score`). The summed energy is then
+    no judge: its distortion, coverage and turned-triangle terms are nearly blind to a body
+    turned round, and the curvature residual is the one term that tells it from the right map
+    (lower for the right map in 37 of 37 FAUST_r and 29 of 30 TOSCA_r pairs,
+    ``benchmarks/energy_terms.py``).
+    """
+    margin, share = cfg.turned_round_tiebreak
+    curvature = kept[2].get("curvature", np.nan)
+    if not np.isfinite(curvature):
+        return kept
+    ties = [d for d in rivals if abs(_relative_score(d[4], kept[4], cfg.energy_form)) < margin
+            and np.isfinite(d[2].get("curvature", np.nan))
+            and _disagreement(source, target, d[1], kept[1], seed, 0.05) > share]
+    best = min(ties, key=lambda d: d[2]["curvature"], default=None)
+    return best if best is not None and best[2]["curvature"] < curvature else kept
+
+
+def _take_rival(pick, kept, rivals):
+    """The refined rival ``pick`` kept instead of ``kept`` (both (C, p2p, energy, hypothesis,
+    score)): its functional map, point map and hypothesis entry, and the rivals with ``kept`` in
+    its place."""
+    C, p2p, energy, r, _ = pick
+    chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
+    return C, p2p, chosen, [d for d in rivals if d is not pick] + [kept]
+
+
+def _relative_score(score: float, kept: float, form: str) -> float:
+    """How much higher ``score`` is than ``kept``: a ratio less one in the product form, a
+    difference over ``|kept|`` in the sum form (negative: lower)."""
+    if form == "product":
+        return score / max(kept, 1e-300) - 1
+    return (score - kept) / max(abs(kept), 1e-12)
+
+
 def _vertex_probe(source: Shape, seed: int) -> np.ndarray:
     """300 random source vertices (fixed per seed, kept on the shape) to compare two maps on."""
     return source.memo("duplicate_probe", seed,
@@ -961,14 +1003,18 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         with timer("refine"):
             # after the repair: a map the repair can fix (one limb pair exchanged) is fixed
             # there; a contender replacing it before would be a turned-round body as often
-            kept = (C, p2p, chosen["energy"], chosen, None)
+            kept = (C, p2p, chosen["energy"], chosen, _ranking(chosen["name"], chosen["energy"], cfg))
             pick = _distortion_veto(source, target, rivals, kept, cfg)
             if pick is not kept:
-                score = _ranking(chosen["name"], chosen["energy"], cfg)
-                rivals = [d for d in rivals if d is not pick] + [(C, p2p, chosen["energy"], chosen, score)]
-                C, p2p, energy, r, _ = pick
-                chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
+                C, p2p, chosen, rivals = _take_rival(pick, kept, rivals)
                 repairs = []
+    if cfg.turned_round_tiebreak is not None and rivals:
+        with timer("refine"):
+            kept = (C, p2p, chosen["energy"], chosen, _ranking(chosen["name"], chosen["energy"], cfg))
+            pick = _turned_round_tiebreak(source, target, rivals, kept, seed, cfg)
+            if pick is not kept:
+                C, p2p, chosen, rivals = _take_rival(pick, kept, rivals)
+                repairs = ["curvature tie-break"]
     kept_score = _ranking(chosen["name"], chosen["energy"], cfg)
     alternatives, alternative_maps = _alternatives(source, target, p2p, rivals, seed)
     if _polishes(cfg, C, method):
@@ -1053,11 +1099,8 @@ def close_call(corr: Correspondence, margin: float = 0.05, share: float = 0.2) -
 def close_rivals(corr: Correspondence, margin: float = 0.05, share: float = 0.2) -> list[dict]:
     """The ``alternatives`` of ``corr`` that make its choice a close call (:func:`close_call`)."""
     s = float(corr.score)
-
-    def relative(score):  # how much higher a rival scores: a ratio in the product form
-        return score / max(s, 1e-300) - 1 if corr.energy_form == "product" else (score - s) / max(abs(s), 1e-12)
-
-    return [alt for alt in corr.alternatives if relative(alt["score"]) < margin and alt["disagreement"] > share]
+    return [alt for alt in corr.alternatives
+            if _relative_score(alt["score"], s, corr.energy_form) < margin and alt["disagreement"] > share]
 
 
 def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Correspondence,
@@ -1316,7 +1359,8 @@ _CHOICES = (("polish", POLISHES), ("fine_basis", FINE_BASES), ("fine_search", FI
             ("reorient_stage", REORIENT_STAGES), ("copy_spectrum", COPY_SPECTRA))
 #: the whole-number fields of :class:`PipelineConfig` checked up front, with their least and most
 #: values (None: no most; ``sign_inits``: 2 ** sign_inits starts are screened)
-_COUNTS = (("fine_steps", 1, None), ("smooth_iterations", 0, None), ("sign_inits", 0, 8), ("sign_keep", 1, None))
+_COUNTS = (("fine_steps", 1, None), ("polish_steps", 1, None), ("smooth_iterations", 0, None), ("sign_inits", 0, 8),
+           ("sign_keep", 1, None))
 
 
 def _check_config(cfg: PipelineConfig, method: str) -> None:
@@ -1339,6 +1383,12 @@ def _check_config(cfg: PipelineConfig, method: str) -> None:
     if (not isinstance(screen, (tuple, list)) or len(screen) != 2
             or not all(isinstance(x, (int, np.integer)) and x >= 1 for x in screen)):
         raise InvalidArgumentError(f"sign_screen must be (eigenfunctions, samples), two whole numbers >= 1, got {screen!r}")
+    tie = cfg.turned_round_tiebreak
+    if tie is not None and (not isinstance(tie, (tuple, list)) or len(tie) != 2
+                            or not all(isinstance(x, (int, float, np.number)) for x in tie)
+                            or not (tie[0] >= 0 and 0 <= tie[1] < 1)):
+        raise InvalidArgumentError("turned_round_tiebreak must be None or (score margin >= 0, share of vertices "
+                                   f"in [0, 1)), got {tie!r}")
     if cfg.escalate is not None:
         if not isinstance(cfg.escalate, dict):
             raise InvalidArgumentError(f"escalate must be None or a dict of PipelineConfig settings, got {cfg.escalate!r}")

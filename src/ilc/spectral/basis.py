@@ -249,7 +249,7 @@ def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int
 
     done = 0
     while True:
-        w, V = _ritz(L_solve, mass_solve, lu.solve((mass[:, None] * V).astype(dtype, copy=False)))
+        w, V = _ritz(L_solve, mass_solve, _solve_block(lu, mass, V, dtype))
         done += 1
         if done >= steps:
             if tol is None and not residual:
@@ -264,7 +264,7 @@ def refined_eigenbasis(L: sp.spmatrix, M: sp.spmatrix, start: np.ndarray, k: int
 
 
 def nested_refined_eigenbases(L: sp.spmatrix, M: sp.spmatrix, blocks, ks, shift: float,
-                              precision: str = "double") -> list[np.ndarray]:
+                              precision: str = "double", last_steps: int = 1) -> list[np.ndarray]:
     """Nested bases by one step of subspace iteration each: the ``i``-th from the start
     ``[blocks[0], ..., blocks[i]]``, sharing one factorisation and the blocks solved before.
 
@@ -272,7 +272,9 @@ def nested_refined_eigenbases(L: sp.spmatrix, M: sp.spmatrix, blocks, ks, shift:
     tol=None, shift=shift, residual=False, precision=precision)``'s; each next one is the one
     step from the larger start, at the cost of solving only the added block (and a larger
     Rayleigh-Ritz). Used for a map chosen on ``ks[0]`` eigenfunctions and refined further on
-    ``ks[-1]`` (``k_polish``), without changing the first basis.
+    ``ks[-1]`` (``k_polish``), without changing the first basis. ``last_steps`` > 1: that many
+    steps for the last basis (its ``ks[-1]`` vectors solved again on the same factorisation,
+    then Rayleigh-Ritz); the others keep their one step.
 
     Parameters
     ----------
@@ -280,6 +282,8 @@ def nested_refined_eigenbases(L: sp.spmatrix, M: sp.spmatrix, blocks, ks, shift:
     blocks : sequence of (n, m_i) arrays
     ks : sequence of int, ascending, ``ks[i] <= m_0 + ... + m_i``
     shift, precision : as in :func:`refined_eigenbasis`
+    last_steps : int, >= 1
+        Subspace-iteration steps of the last basis.
 
     Returns
     -------
@@ -288,6 +292,8 @@ def nested_refined_eigenbases(L: sp.spmatrix, M: sp.spmatrix, blocks, ks, shift:
     dtype = _precision_dtype(precision)
     if len(blocks) != len(ks) or not len(ks):
         raise InvalidArgumentError("need one k per block, at least one")
+    if int(last_steps) != last_steps or last_steps < 1:
+        raise InvalidArgumentError(f"last_steps must be a whole number >= 1, got {last_steps!r}")
     sizes = np.cumsum([np.shape(b)[1] for b in blocks])
     if any(not 1 <= k <= m for k, m in zip(ks, sizes)) or list(ks) != sorted(ks):
         raise InvalidArgumentError(f"need ascending 1 <= ks[i] <= the start's size, got ks={list(ks)}, "
@@ -297,11 +303,13 @@ def nested_refined_eigenbases(L: sp.spmatrix, M: sp.spmatrix, blocks, ks, shift:
     lu = _shifted_factor(L, M, shift, dtype)
     solved, out = [], []
     for block, k in zip(blocks, ks):
-        solved.append(lu.solve((mass[:, None] * np.asarray(block, dtype=np.float64)).astype(dtype, copy=False)))
+        solved.append(_solve_block(lu, mass, np.asarray(block, dtype=np.float64), dtype))
         if len(solved) == 1:
             out.append(_ritz(L_solve, mass_solve, solved[0])[1][:, :k])
         else:  # the later bases: only the k vectors kept, combined in the solves' precision
             out.append(_ritz(L_solve, mass_solve, np.hstack(solved), keep=k, combine=dtype)[1])
+    for _ in range(last_steps - 1):  # more steps for the last basis alone, on the same factor
+        out[-1] = _ritz(L_solve, mass_solve, _solve_block(lu, mass, out[-1], dtype), keep=ks[-1], combine=dtype)[1]
     return out
 
 
@@ -325,6 +333,11 @@ def _shifted_factor(L, M, shift: float, dtype):
     # SymmetricMode with a minimum-degree ordering of A + A^T: the fill of a Cholesky factor
     return sla.splu((L - sigma * M).tocsc().astype(dtype), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                     options={"SymmetricMode": True})
+
+
+def _solve_block(lu, mass, X, dtype):
+    """One subspace step's solves: ``(L - sigma M)^-1 M X`` by the factor ``lu``, in ``dtype``."""
+    return lu.solve((mass[:, None] * X).astype(dtype, copy=False))
 
 
 def _ritz(L_solve, mass_solve, Y, keep: int | None = None, combine=np.float64):
