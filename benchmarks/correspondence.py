@@ -177,6 +177,19 @@ def evaluate_pair(col, a, b, pyfm: bool, pyfm_cache: dict, modes=LANDMARK_MODES,
                 ex["repairs"] = list(corr.repairs)
                 ex["final_score"] = corr.score
                 ex["alternatives"] = corr.alternatives
+                # the forward run's kept map and refined rivals on the shapes the choice ran on:
+                # error (carried to the full meshes by nearest vertices, not refined there) and
+                # guard distortion, to study choice rules offline (not part of the timed run)
+                from ilc.pipeline import _guard_distortion
+
+                def diag(p2p_run):
+                    p2p_full = lift_map(sa, sb, sa_run, sb_run, p2p_run, cfg.facing_neighbors) if multires else p2p_run
+                    return {"error": 100 * map_error(p2p_full, vts_a, gt),
+                            "guard": _guard_distortion(sa_run, sb_run, p2p_run, cfg)}
+
+                ex["forward_kept"] = {"name": forward.hypothesis, **diag(forward.point_map)}
+                ex["forward_rivals"] = [{"name": alt["name"], "disagreement": alt["disagreement"], **diag(m)}
+                                        for alt, (_, m) in zip(forward.alternatives, forward.alternative_maps)]
             # every mode's final map: its ground-truth-free energy terms (same probe and
             # descriptors in every mode, so maps of different modes can be compared)
             ex["final_energy"] = {k: float(v) for k, v in corr.energy.items()}

@@ -533,6 +533,9 @@ def test_bad_arguments(example):
     for tie in ((0.05,), (0.05, 1.0), (-0.1, 0.8), "close"):
         with pytest.raises(InvalidArgumentError, match="turned_round_tiebreak"):
             correspond(a, b, config=PipelineConfig(turned_round_tiebreak=tie))
+    for part in ((0.8, 0.5), (0.0, 0.5, 1.2), (0.8, 1.5, 1.2), (0.8, 0.5, -1), "limb"):
+        with pytest.raises(InvalidArgumentError, match="veto_partial"):
+            correspond(a, b, config=PipelineConfig(veto_partial=part))
     from ilc import Shape
 
     from .conftest import icosphere
@@ -803,10 +806,11 @@ def _stubbed_veto(monkeypatch, distortion: dict):
 
     monkeypatch.setattr(pipeline, "_guard_distortion", lambda s, t, p2p, c: distortion[p2p])
 
-    def entry(name, flipped):
-        return (None, name, {"flipped": flipped}, {"name": name}, None)
+    def entry(name, flipped, probe=None):  # probe: the verification probe's distortion (default: the guard's)
+        return (None, name, {"flipped": flipped, "distortion": distortion[name] if probe is None else probe},
+                {"name": name}, None)
 
-    return entry, lambda rivals, kept, cfg: pipeline._distortion_veto(None, None, rivals, kept, cfg)
+    return entry, lambda rivals, kept, cfg: pipeline._distortion_veto(None, None, rivals, kept, 0, cfg)
 
 
 def test_distortion_veto_needs_clearly_lower_distortion_and_no_more_flips(monkeypatch):
@@ -839,6 +843,28 @@ def test_distortion_veto_goes_further_where_far_fewer_triangles_turn(monkeypatch
     limb = entry("limb", 0.06)
     assert veto([kept, limb], kept, cfg) is limb
     assert veto([kept, limb], kept, PipelineConfig(distortion_veto=0.65, veto_flip_tier=None)) is kept
+
+
+def test_distortion_veto_goes_further_for_a_rival_that_differs_in_part_only(monkeypatch):
+    """``veto_partial``: a rival that sends at most the tier's share of the probed vertices
+    elsewhere (a limb, not the body turned round, which keeps distances as well as the right
+    map) replaces the kept map at the tier's larger distortion share, even turning a few more
+    triangles over, but not far more; a turned-round rival at that distortion does not."""
+    import ilc.pipeline as pipeline
+
+    cfg = PipelineConfig(distortion_veto=0.65, veto_flip_tier=(0.8, 0.6), veto_partial=(0.8, 0.5, 1.2))
+    entry, veto = _stubbed_veto(monkeypatch, {"kept": 0.05, "limb": 0.038, "turned": 0.038, "flippy": 0.038,
+                                              "near": 0.042})
+    share = {"limb": 0.25, "turned": 0.9, "flippy": 0.25, "near": 0.25}
+    monkeypatch.setattr(pipeline, "_disagreement", lambda s, t, a, b, seed, radius: share[a])
+    kept = entry("kept", 0.12)
+    limb = entry("limb", 0.13)  # 0.76 of the distortion, a few more triangles turned
+    assert veto([kept, limb], kept, cfg) is limb
+    assert veto([kept, entry("turned", 0.12)], kept, cfg) is kept
+    assert veto([kept, entry("flippy", 0.15)], kept, cfg) is kept  # 1.25x the turned triangles
+    assert veto([kept, entry("near", 0.12)], kept, cfg) is kept  # 0.84 of the distortion
+    assert veto([kept, entry("limb", 0.13, probe=0.046)], kept, cfg) is kept  # screened out: 0.92 on the probe
+    assert veto([kept, limb], kept, PipelineConfig(distortion_veto=0.65, veto_flip_tier=(0.8, 0.6))) is kept
 
 
 def test_turned_round_tiebreak_lets_curvature_decide_only_between_a_map_and_its_turned_body(monkeypatch):
@@ -897,6 +923,25 @@ def test_turned_round_tiebreak_turns_a_turned_body_back(faust, pipeline, pair, t
     if pipeline == "turbo":
         assert corr.repairs == ["curvature tie-break"]
         assert any(alt["name"] == without.hypothesis and alt["disagreement"] > 0.8 for alt in corr.alternatives)
+
+
+def test_partial_veto_puts_a_limb_right(tosca, tmp_path_factory):
+    """TOSCA_r michael8 -> michael9 under ``TURBO``, one of the two maps the partial veto mends on
+    the full lists: without it the energy keeps a map with a leg wrong (error ~15), while a
+    refined rival that differs from it in that limb only keeps distances clearly better; with it
+    (the default) that rival is kept (``*.turbo_tiebreak.jsonl`` against ``*.turbo_vpartial.jsonl``)."""
+    from ilc.pipeline import TURBO
+
+    a, b = tosca.shape("michael8"), tosca.shape("michael9")
+    gt = GroundTruthDistances(b, tosca.correspondence("michael9"), "test-michael9", tmp_path_factory.mktemp("gt"))
+    vts = tosca.correspondence("michael8")
+    without = correspond(a, b, config=PipelineConfig(**TURBO, veto_partial=None))
+    assert 100 * map_error(without.point_map, vts, gt) > 10  # the failure it fixes
+    corr = correspond(a, b, config=PipelineConfig(**TURBO))  # on by default
+    assert 100 * map_error(corr.point_map, vts, gt) < 3
+    assert corr.hypothesis != without.hypothesis
+    # the kept map was a partial rival of the map kept without the rule: one limb elsewhere
+    assert any(alt["name"] == without.hypothesis and alt["disagreement"] <= 0.5 for alt in corr.alternatives)
 
 
 def test_duplicate_contenders_are_refined_once(sphere_shape):

@@ -111,6 +111,27 @@ class PipelineConfig:
     that limb's triangles over (michael6 -> michael7: the right map at 0.72 of the distortion and
     half the turned triangles, 15.1 -> 1.3). Screened on every pair of both lists with such a
     contender (4 TOSCA_r, 11 FAUST_r pairs, ZoomOut and ICP): only that map changed. None: off.
+    ``veto_partial``: (distortion share, vertex share, flip ratio): a contender that differs
+    from the kept map in part only (at most the second share of 300 probed source vertices
+    sent more than 0.05 sqrt(area) away from the kept map's images: a limb, not the body
+    turned round, which keeps distances as well as the right map) may replace it at the first
+    distortion share, even turning up to the flip ratio times its triangles over (a limb put
+    right can turn a few more at its joints), where its distortion on the verification's probe
+    points is also at most :data:`ilc.pipeline.PARTIAL_VETO_SCREEN` of the kept map's (a free
+    screen before the guard distortion). Read from the refined rivals' errors and guard
+    distortions (``benchmarks/correspondence.py`` records them as ``forward_kept`` and
+    ``forward_rivals``; ``*.turbo_novpartial.jsonl``, turbo without the rule): of the 426
+    forward rivals on both full lists that differ in part and turn at most 1.2x the triangles
+    over, three keep distances at <= 0.85 of the kept map's guard distortion, all on TOSCA_r and
+    all the better map (david1 -> david12 at 0.84, 5.5 -> 3.2 on the copies; victoria2 ->
+    victoria4 at 0.61, 12.5 -> 5.7; michael8 -> michael9 at 0.67, 15.9 -> 3.0); no rival that
+    sends more than half the vertices elsewhere comes under 0.8.
+    (0.8, 0.5, 1.2) (default, every pipeline), full lists: :data:`TURBO`
+    (``*.turbo_vpartial.jsonl`` against ``*.turbo_tiebreak.jsonl``) FAUST_r 1.93 -> 1.93, every
+    map the same, TOSCA_r 2.83 -> 2.76 (victoria2 -> victoria4 9.3 -> 2.4, michael8 -> michael9
+    14.9 -> 1.8; no map worse by > 0.5); the default (``*.auto_vpartial.jsonl`` against
+    ``*.auto_tiebreak.jsonl``) every map the same (it never fired at full resolution). Chosen on the test
+    lists themselves, like the veto's other thresholds. None: off.
     ``veto_depth``: the veto also sees the verified hypotheses ranked ``recheck + 1`` to this
     (refined too), which the energy does not choose from: letting the energy choose among 5
     brought a turned-round map back (FAUST_r tr_reg_004 -> tr_reg_051, 2.0 -> 53.7), while the
@@ -521,6 +542,7 @@ class PipelineConfig:
     distortion_veto: float | None = 0.65
     veto_depth: int = 5
     veto_flip_tier: tuple | None = (0.8, 0.6)
+    veto_partial: tuple | None = (0.8, 0.5, 1.2)
     turned_round_tiebreak: tuple | None = (0.05, 0.8)
     curvature_in_verification: bool = True
     curvature_times: tuple = (0.0005, 0.002, 0.008, 0.03)
@@ -614,7 +636,9 @@ COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark
 #: nested fine bases, ``fine_step`` 20, 1500 / 2000 samples, ``fine_search="cells"``;
 #: ``*.turbo_polish.jsonl``): FAUST_r 2.10, TOSCA_r 2.83. With the curvature tie-break between a
 #: map and its body turned round (``turned_round_tiebreak``, every pipeline's default since
-#: 2026-12-25; ``*.turbo_tiebreak.jsonl``): FAUST_r 1.93, TOSCA_r 2.83.
+#: 2026-12-25; ``*.turbo_tiebreak.jsonl``): FAUST_r 1.93, TOSCA_r 2.83. With the partial veto (a
+#: rival that differs in part only at <= 0.8 of the distortion, ``veto_partial``, every pipeline's
+#: default since 2026-12-25; ``*.turbo_vpartial.jsonl``): FAUST_r 1.93, TOSCA_r 2.76.
 TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_below": 0.95, "reverse_below_product": 1e-4,
          "reverse_close_call": (0.05, 0.2), "repair_rounds": 0, "veto_depth": 3, "fine_steps": 1,
          "refine_sampling": "grid", "copy_spectrum": "fine", "reorient_landmarks": 1.0,

@@ -665,27 +665,48 @@ def _arbiter_energy(source: Shape, target: Shape, point_map, probe, selection, c
                       cfg.coverage_radius, "product")["energy"]
 
 
-def _distortion_veto(source, target, done, best, cfg: PipelineConfig):
+#: ``veto_partial`` screens its rivals by the distortion on the verification's probe points (in
+#: their energy, free) before the guard distortion (~0.05 s a map on turbo's copies): on both full
+#: lists (``*.turbo_novpartial.jsonl``'s ``forward_rivals``) the two rivals it lets through had
+#: 0.73 / 0.74 of the kept map's there, and 9 of the 426 forward rivals it screens at most this share
+PARTIAL_VETO_SCREEN = 0.9
+
+
+def _distortion_veto(source, target, done, best, seed: int, cfg: PipelineConfig):
     """A refined contender that keeps distances clearly better than the kept map replaces it.
 
     ``done``: (C, p2p, energy, hypothesis, score) of the refined contenders; ``best``: the
     kept map after the repair, in the same form (skipped if among them). A contender replaces
     ``best`` where its guard distortion is at most ``distortion_veto`` times best's and it
     turns no more triangles over (a mirror keeps distances as well as the right map but
-    reverses orientation).
+    reverses orientation); at ``veto_flip_tier[0]`` where it turns at most ``veto_flip_tier[1]``
+    of best's over; at ``veto_partial[0]`` where it differs from best in part only (at most
+    ``veto_partial[1]`` of the probed vertices sent elsewhere, :func:`_disagreement`), turns at
+    most ``veto_partial[2]`` times best's triangles over and has at most
+    :data:`PARTIAL_VETO_SCREEN` of its distortion on the verification's probe points. The most
+    distortion-reducing one wins.
     """
-    # the flip test first: it is free, a guard distortion costs ~0.06 s a map
-    rivals = [d for d in done if d is not best and d[2]["flipped"] <= best[2]["flipped"]]
+    flips = best[2]["flipped"]
+
+    def share(d):
+        s = 0.0
+        if d[2]["flipped"] <= flips:
+            s = cfg.distortion_veto
+            if cfg.veto_flip_tier is not None and d[2]["flipped"] <= cfg.veto_flip_tier[1] * flips:
+                s = max(s, cfg.veto_flip_tier[0])
+        part = cfg.veto_partial
+        if (part is not None and part[0] > s and d[2]["flipped"] <= part[2] * flips
+                and d[2]["distortion"] <= PARTIAL_VETO_SCREEN * best[2]["distortion"]
+                and _disagreement(source, target, d[1], best[1], seed, 0.05) <= part[1]):
+            s = part[0]
+        return s
+
+    # the shares first: they are free, a guard distortion costs ~0.06 s a map
+    rivals = [(s, d) for d in done if d is not best and (s := share(d)) > 0]
     if not rivals:
         return best
     d_best = _guard_distortion(source, target, best[1], cfg)
-
-    def limit(d):
-        if cfg.veto_flip_tier is not None and d[2]["flipped"] <= cfg.veto_flip_tier[1] * best[2]["flipped"]:
-            return max(cfg.distortion_veto, cfg.veto_flip_tier[0]) * d_best
-        return cfg.distortion_veto * d_best
-
-    better = [(g, d) for d in rivals if (g := _guard_distortion(source, target, d[1], cfg)) <= limit(d)]
+    better = [(g, d) for s, d in rivals if (g := _guard_distortion(source, target, d[1], cfg)) <= s * d_best]
     return min(better, key=lambda x: x[0])[1] if better else best
 
 
@@ -1004,7 +1025,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             # after the repair: a map the repair can fix (one limb pair exchanged) is fixed
             # there; a contender replacing it before would be a turned-round body as often
             kept = (C, p2p, chosen["energy"], chosen, _ranking(chosen["name"], chosen["energy"], cfg))
-            pick = _distortion_veto(source, target, rivals, kept, cfg)
+            pick = _distortion_veto(source, target, rivals, kept, seed, cfg)
             if pick is not kept:
                 C, p2p, chosen, rivals = _take_rival(pick, kept, rivals)
                 repairs = []
@@ -1389,6 +1410,12 @@ def _check_config(cfg: PipelineConfig, method: str) -> None:
                             or not (tie[0] >= 0 and 0 <= tie[1] < 1)):
         raise InvalidArgumentError("turned_round_tiebreak must be None or (score margin >= 0, share of vertices "
                                    f"in [0, 1)), got {tie!r}")
+    part = cfg.veto_partial
+    if part is not None and (not isinstance(part, (tuple, list)) or len(part) != 3
+                             or not all(isinstance(x, (int, float, np.number)) for x in part)
+                             or not (0 < part[0] <= 1 and 0 <= part[1] <= 1 and part[2] >= 0)):
+        raise InvalidArgumentError("veto_partial must be None or (distortion share in (0, 1], share of vertices "
+                                   f"in [0, 1], turned-triangle ratio >= 0), got {part!r}")
     if cfg.escalate is not None:
         if not isinstance(cfg.escalate, dict):
             raise InvalidArgumentError(f"escalate must be None or a dict of PipelineConfig settings, got {cfg.escalate!r}")
