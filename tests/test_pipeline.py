@@ -712,7 +712,7 @@ def test_product_gate_verifies_dissimilar_shapes_with_the_product(tosca, pair, t
     ("tosca", ("michael14", "michael2"), {"distortion_veto": None}),
     ("tosca", ("michael10", "michael9"), {"distortion_veto": None}),
     ("faust", ("tr_reg_023", "tr_reg_048"), {"veto_depth": 3}),
-    ("tosca", ("michael6", "michael7"), {"veto_flip_tier": None}),
+    ("tosca", ("michael6", "michael7"), {"veto_flip_tier": None, "veto_partial": None}),
 ])
 def test_distortion_veto_replaces_a_map_with_a_limb_mirrored(request, collection, pair, off, tmp_path_factory):
     """Pairs where the energy kept a refined map with a limb pair exchanged (15.7 / 15.4 / 23.0,
@@ -720,7 +720,8 @@ def test_distortion_veto_replaces_a_map_with_a_limb_mirrored(request, collection
     better, and the veto picks it (< 5); on tr_reg_023 -> 048 that contender is the 4th or 5th
     verified hypothesis, seen only by the veto (``veto_depth``); on michael6 -> michael7 (15.1,
     TOSCA_r.auto_notier.jsonl) the right map has 0.72 of the distortion and half the turned
-    triangles (``veto_flip_tier``). The default arm, reverse check included, also checks that
+    triangles (``veto_flip_tier``; it differs from the kept map in that limb only, so the partial
+    tier, ``veto_partial``, would take it too, and both are off in the failing arm). The default arm, reverse check included, also checks that
     the reverse map does not undo the fix (under the previous reverse rule without its
     ``reverse_guard`` it undid the michael fixes, a limb mirrored again,
     benchmarks/results/TOSCA_r.auto.jsonl)."""
@@ -818,7 +819,7 @@ def test_distortion_veto_needs_clearly_lower_distortion_and_no_more_flips(monkey
     distortion <= distortion_veto x the kept one's and no larger share of turned triangles (a
     mirror keeps distances but turns them over); among several, the lowest distortion wins."""
 
-    cfg = PipelineConfig(distortion_veto=0.8)
+    cfg = PipelineConfig(distortion_veto=0.8, veto_partial=None)
     entry, veto = _stubbed_veto(monkeypatch, {"kept": 0.05, "mirror": 0.02, "close": 0.042, "clear": 0.039,
                                               "clearer": 0.03})
     kept = entry("kept", 0.10)
@@ -835,14 +836,14 @@ def test_distortion_veto_goes_further_where_far_fewer_triangles_turn(monkeypatch
     the kept map's replaces it only if it also turns at most the tier's share of its triangles
     over (michael6 -> michael7: 0.72 of the distortion, half the turned triangles)."""
 
-    cfg = PipelineConfig(distortion_veto=0.65, veto_flip_tier=(0.8, 0.6))
+    cfg = PipelineConfig(distortion_veto=0.65, veto_flip_tier=(0.8, 0.6), veto_partial=None)
     entry, veto = _stubbed_veto(monkeypatch, {"kept": 0.05, "limb": 0.036, "turned": 0.036, "far": 0.042})
     kept = entry("kept", 0.12)
     assert veto([kept, entry("turned", 0.11)], kept, cfg) is kept
     assert veto([kept, entry("far", 0.06)], kept, cfg) is kept
     limb = entry("limb", 0.06)
     assert veto([kept, limb], kept, cfg) is limb
-    assert veto([kept, limb], kept, PipelineConfig(distortion_veto=0.65, veto_flip_tier=None)) is kept
+    assert veto([kept, limb], kept, PipelineConfig(distortion_veto=0.65, veto_flip_tier=None, veto_partial=None)) is kept
 
 
 def test_distortion_veto_goes_further_for_a_rival_that_differs_in_part_only(monkeypatch):
@@ -864,7 +865,7 @@ def test_distortion_veto_goes_further_for_a_rival_that_differs_in_part_only(monk
     assert veto([kept, entry("flippy", 0.15)], kept, cfg) is kept  # 1.25x the turned triangles
     assert veto([kept, entry("near", 0.12)], kept, cfg) is kept  # 0.84 of the distortion
     assert veto([kept, entry("limb", 0.13, probe=0.046)], kept, cfg) is kept  # screened out: 0.92 on the probe
-    assert veto([kept, limb], kept, PipelineConfig(distortion_veto=0.65, veto_flip_tier=(0.8, 0.6))) is kept
+    assert veto([kept, limb], kept, replace(cfg, veto_partial=None)) is kept
 
 
 def test_turned_round_tiebreak_lets_curvature_decide_only_between_a_map_and_its_turned_body(monkeypatch):

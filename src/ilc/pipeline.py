@@ -1020,22 +1020,20 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             if repaired:
                 chosen["energy"] = repaired_energy
                 repairs += repaired
-    if cfg.distortion_veto is not None and rivals:
-        with timer("refine"):
-            # after the repair: a map the repair can fix (one limb pair exchanged) is fixed
-            # there; a contender replacing it before would be a turned-round body as often
-            kept = (C, p2p, chosen["energy"], chosen, _ranking(chosen["name"], chosen["energy"], cfg))
-            pick = _distortion_veto(source, target, rivals, kept, seed, cfg)
-            if pick is not kept:
-                C, p2p, chosen, rivals = _take_rival(pick, kept, rivals)
-                repairs = []
-    if cfg.turned_round_tiebreak is not None and rivals:
+    # the veto after the repair: a map the repair can fix (one limb pair exchanged) is fixed
+    # there; a contender replacing it before would be a turned-round body as often
+    rules = [(rule, label) for rule, label, on in ((_distortion_veto, [], cfg.distortion_veto is not None),
+                                                   (_turned_round_tiebreak, ["curvature tie-break"],
+                                                    cfg.turned_round_tiebreak is not None)) if on]
+    for rule, label in rules:
+        if not rivals:
+            break
         with timer("refine"):
             kept = (C, p2p, chosen["energy"], chosen, _ranking(chosen["name"], chosen["energy"], cfg))
-            pick = _turned_round_tiebreak(source, target, rivals, kept, seed, cfg)
+            pick = rule(source, target, rivals, kept, seed, cfg)
             if pick is not kept:
                 C, p2p, chosen, rivals = _take_rival(pick, kept, rivals)
-                repairs = ["curvature tie-break"]
+                repairs = list(label)
     kept_score = _ranking(chosen["name"], chosen["energy"], cfg)
     alternatives, alternative_maps = _alternatives(source, target, p2p, rivals, seed)
     if _polishes(cfg, C, method):
