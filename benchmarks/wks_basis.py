@@ -38,14 +38,9 @@ VARIANTS = ("exact", "one-step", "one-step, WKS 70", "one-step, exact WKS", "cop
 
 def _one_step_shape(shape, cfg):
     """``shape`` with turbo's one-step eigenbasis (the one its copies carry) as its own."""
-    from ilc.multires import _fine_eigenbasis, decimated_copy
+    from ilc.multires import decimated_copy, fine_eigenpairs
 
-    evecs = _fine_eigenbasis(shape, decimated_copy(shape, cfg), cfg.k_final, cfg)
-    L, _ = shape.laplacian
-    evals = np.einsum("ij,ij->j", evecs, L @ evecs)
-    order = np.argsort(evals, kind="stable")
-    evals, evecs = evals[order], evecs[:, order]
-    evals[0] = max(evals[0], 0.0)
+    evals, evecs = fine_eigenpairs(shape, decimated_copy(shape, cfg), cfg.k_final, cfg)
     return shape.with_eigenbasis(evals, evecs, name=f"{shape.name}, one-step basis")
 
 

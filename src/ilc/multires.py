@@ -129,18 +129,32 @@ def _with_fine_spectrum(shape: Shape, copy: Shape, k: int, cfg: PipelineConfig) 
 
     from .spectral.basis import interpolation_matrix
 
-    evecs = _fine_eigenbasis(shape, copy, k, cfg)
-    L, _ = shape.laplacian
-    evals = np.einsum("ij,ij->j", evecs, L @ evecs)  # the vectors are M-orthonormal
-    order = np.argsort(evals, kind="stable")
-    evals, evecs = evals[order], evecs[:, order]
-    evals[0] = max(evals[0], 0.0)
+    evals, evecs = fine_eigenpairs(shape, copy, k, cfg)
     carried = interpolation_matrix(shape.vertices, copy.vertices, **_normals(shape, copy, cfg)) @ evecs
     mass = np.asarray(copy.laplacian[1].diagonal()).ravel()
     gram = carried.T @ (mass[:, None] * carried)
     factor = np.linalg.cholesky(0.5 * (gram + gram.T))
     carried = sla.solve_triangular(factor, carried.T, lower=True).T
     return copy.with_eigenbasis(evals, carried, name=f"{copy.name}, {shape.name}'s spectrum")
+
+
+def fine_eigenpairs(shape: Shape, copy: Shape, k: int, cfg: PipelineConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``k`` eigenpairs of ``shape`` that ``copy`` carries with ``copy_spectrum="fine"``:
+    the vectors of :func:`_fine_eigenbasis` (M-orthonormal) with their Rayleigh quotients as the
+    values, in ascending order, the first clamped at 0.
+
+    Returns
+    -------
+    evals : (k,) float64
+    evecs : (n, k) array, on ``shape``'s vertices
+    """
+    evecs = _fine_eigenbasis(shape, copy, k, cfg)
+    L, _ = shape.laplacian
+    evals = np.einsum("ij,ij->j", evecs, L @ evecs)  # the vectors are M-orthonormal
+    order = np.argsort(evals, kind="stable")
+    evals, evecs = evals[order], evecs[:, order]
+    evals[0] = max(evals[0], 0.0)
+    return evals, evecs
 
 
 def _normals(known: Shape, wanted: Shape, cfg: PipelineConfig) -> dict:

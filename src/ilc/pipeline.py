@@ -666,7 +666,7 @@ def _arbiter_energy(source: Shape, target: Shape, point_map, probe, selection, c
 
 
 #: ``veto_partial`` screens its rivals by the distortion on the verification's probe points (in
-#: their energy, free) before the guard distortion (~0.05 s a map on turbo's copies): on both full
+#: their energy, free) before the guard distortion (~0.06 s a map): on both full
 #: lists (``*.turbo_novpartial.jsonl``'s ``forward_rivals``) the two rivals it lets through had
 #: 0.73 / 0.74 of the kept map's there, and 9 of the 426 forward rivals it screens at most this share
 PARTIAL_VETO_SCREEN = 0.9
@@ -1022,9 +1022,11 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 repairs += repaired
     # the veto after the repair: a map the repair can fix (one limb pair exchanged) is fixed
     # there; a contender replacing it before would be a turned-round body as often
-    rules = [(rule, label) for rule, label, on in ((_distortion_veto, [], cfg.distortion_veto is not None),
-                                                   (_turned_round_tiebreak, ["curvature tie-break"],
-                                                    cfg.turned_round_tiebreak is not None)) if on]
+    rules = []
+    if cfg.distortion_veto is not None:
+        rules.append((_distortion_veto, []))
+    if cfg.turned_round_tiebreak is not None:
+        rules.append((_turned_round_tiebreak, ["curvature tie-break"]))
     for rule, label in rules:
         if not rivals:
             break
