@@ -224,12 +224,18 @@ def worker(args, pairs, out_path):
 PRESETS = ("fast", "coarse_fast", "turbo")
 
 
-def selected_pairs(col, every: int = 1, limit: int | None = None, pairs_file=None) -> list:
-    """Every ``every``-th pair of the test list, the first ``limit`` of them, and of those only
-    the pairs listed in ``pairs_file`` (one "A B" a line) where it is given; list order."""
-    pairs = col.pairs()[::every][:limit]
+def read_pairs(path) -> list:
+    """The pairs of a file of "A B" lines (blank lines skipped), in file order."""
+    return [tuple(line.split()[:2]) for line in Path(path).read_text().splitlines() if line.strip()]
+
+
+def selected_pairs(col, every: int = 1, limit: int | None = None, pairs_file=None, pair_list=None) -> list:
+    """Every ``every``-th pair of the test list (of the file ``pair_list`` instead where it is
+    given: pairs outside the test list, e.g. held out), the first ``limit`` of them, and of those
+    only the pairs listed in ``pairs_file`` (one "A B" a line) where it is given; list order."""
+    pairs = (read_pairs(pair_list) if pair_list else col.pairs())[::every][:limit]
     if pairs_file:
-        wanted = {tuple(line.split()) for line in Path(pairs_file).read_text().splitlines() if line.strip()}
+        wanted = set(read_pairs(pairs_file))
         pairs = [p for p in pairs if tuple(p) in wanted]
     return pairs
 
@@ -386,6 +392,9 @@ def main():
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--pairs", default=None, metavar="FILE",
                     help="only these pairs of the test list (a file of 'A B' lines), e.g. the maps a change can move")
+    ap.add_argument("--pair-list", default=None, metavar="FILE",
+                    help="run the pairs of this file ('A B' lines) instead of the test list, e.g. the held-out "
+                         "pairs of benchmarks/heldout_pairs.py")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--no-pyfm", action="store_true")
     ap.add_argument("--pyfm-every", type=int, default=1, help="run pyFM on every k-th pair only (it is slow)")
@@ -411,7 +420,7 @@ def main():
     from ilc.datasets import open_collection
 
     col = open_collection(args.collection)
-    pairs = selected_pairs(col, args.every, args.limit, args.pairs)
+    pairs = selected_pairs(col, args.every, args.limit, args.pairs, args.pair_list)
     out = Path(args.out or f"benchmarks/results/{args.collection}.jsonl")
     out.parent.mkdir(parents=True, exist_ok=True)
     done = set()

@@ -5,7 +5,7 @@ Usage::
     OMP_NUM_THREADS=1 python benchmarks/landmark_quality.py [--collection FAUST_r] [--seeds 5]
         [--limit N] [--json results.json]
 
-Prints a table; every number in the README's landmark-quality table comes from here.
+Prints a table; every number in the landmark-quality table (docs/measurements.md, and the README's summary of it) comes from here.
 """
 
 from __future__ import annotations

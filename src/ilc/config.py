@@ -198,7 +198,7 @@ class PipelineConfig:
     candidates those pairs are read from (here and in the repair); at 3 (the previous default)
     TOSCA_r shapes often lacked their second pair (michael7: the hands, not the feet), so legs
     mapped to their mirror partners could not be exchanged back (michael7 -> michael9 17.58 ->
-    1.45 at 8; ``benchmarks/symmetric_pairs.py``, README).
+    1.45 at 8; ``benchmarks/symmetric_pairs.py``, docs/measurements.md).
     ``repair_rounds``: after refinement, the kept map proposes new landmark sets (its
     images of the source candidates, and the same with the images of symmetric
     candidates exchanged: a limb mapped to its mirror partner); each is refined and
@@ -231,7 +231,7 @@ class PipelineConfig:
     TOSCA_r 2.90 -> 3.13. :data:`TURBO` with it (130, ``fine_step`` 20, 1500 / 2000 samples,
     ``fine_search="cells"``; ``*.turbo_polish.jsonl`` against ``*.turbo_smooth.jsonl``): FAUST_r
     2.18 -> 2.10, TOSCA_r 2.90 -> 2.83, the maps right both ways 0.07 / 0.08 better, at the
-    same speed (README, "Polish on nested fine bases").
+    same speed (docs/measurements.md, "Polish on nested fine bases").
     ``polish``: "zoomout" (default) continues the kept map's ZoomOut; "bijective" runs
     :func:`ilc.spectral.refine.bijective_zoomout` instead (both directions at once, each point
     map pulled towards the inverse of the other; the reverse map starts from the adjoint, the
@@ -428,7 +428,7 @@ class PipelineConfig:
     takes the copy vertex nearest along the full mesh's surface (:func:`ilc.multires.surface_snap`),
     "nearest" the one nearest in 3D (as before), which can lie on another part where the copy has
     thinned one out (a fingertip went to the other side of the hand). Measured with 5 right pairs
-    given, every third pair of the lists (``benchmarks/given_landmarks.py``): see the README,
+    given, every third pair of the lists (``benchmarks/given_landmarks.py``): see docs/measurements.md,
     "Your own landmarks". The map's reported ``landmark_pairs`` are then the user's own source
     vertices with their images.
     ``smooth_iterations``: the final map, every method, goes through at most this many steps of
@@ -437,7 +437,7 @@ class PipelineConfig:
     source neighbours' images; it stops when the moves stall). It removes the vertex-scale jitter
     of spectral nearest neighbours; it runs after every choice, so it cannot change which map is
     returned, and ``Correspondence.energy`` and ``score`` stay those of the map before it.
-    0: off. Measured: see the README, "Smoothing the final map".
+    0: off. Measured: see docs/measurements.md, "Smoothing the final map".
     ``escalate``: settings (keywords of :class:`PipelineConfig`; ``{}`` is the accurate default)
     with which a pair is computed again, and that map returned, where the first run's choice was a
     close call (:func:`ilc.pipeline.close_call`: a rival within 5 % of the kept map's score that
@@ -447,7 +447,7 @@ class PipelineConfig:
     Full lists with ``escalate={}`` (``benchmarks/escalation.py``, ``*.turbo_escalate.jsonl``):
     FAUST_r 2.18 -> 1.99, TOSCA_r 2.90 -> 2.86, 4 % of the pairs computed again, none worse by >
     0.5, for 1.99x / 1.68x turbo's summed time; with turbo's polish (``*.turbo_polish_escalate.jsonl``)
-    2.10 -> 1.93 and 2.83 -> 2.81, 1.93x / 1.70x; README, "Escalating close calls". With the
+    2.10 -> 1.93 and 2.83 -> 2.81, 1.93x / 1.70x; docs/measurements.md, "Escalating close calls". With the
     curvature tie-break (``turned_round_tiebreak``) turbo alone reaches FAUST_r's 1.93:
     the one map it mends, tr_reg_006 -> tr_reg_032, escalates either way (2.43 with it).
     ``reorient_landmarks``: weight of each heat kernel map at the chosen landmarks in the 20x20
@@ -469,7 +469,7 @@ class PipelineConfig:
     "contenders" at 1: 3.13 (16 better, 10 worse; the choice moved on 56 pairs). With the accurate
     default on every fourth TOSCA_r pair (63 of them): 2.97 -> 2.96, 6 reoriented, none changed by
     > 0.5, so the default leaves it off. ~0.02-0.03 s a pair on turbo's copies (one 20x20 fit, a
-    cheap map and a refinement; README, "The chosen map's second fit"). On the sum-form pairs it
+    cheap map and a refinement; docs/measurements.md, "The chosen map's second fit"). On the sum-form pairs it
     changed nothing (35 FAUST_r maps took the second fit, +0.00 on average; 20 TOSCA_r, one of the
     three made worse), so :data:`TURBO` runs it on the product-form pairs only
     (``reorient_forms=["product"]``, ``*.turbo_reorient_product.jsonl``): FAUST_r 2.23, TOSCA_r
@@ -623,7 +623,7 @@ COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark
 #: reverse map mended most where the forward map scored high; at 2e-5 the check would run on 67 %
 #: of the TOSCA_r pairs); the close calls (the report's definition of them, not tuned) were added
 #: after seeing the one FAUST_r body the thresholds left turned round (tr_reg_026 -> tr_reg_050,
-#: a close call: 54.1 -> 2.4), so they too are chosen on these lists. Speed: see the README
+#: a close call: 54.1 -> 2.4), so they too are chosen on these lists. Speed: see docs/measurements.md
 #: (``benchmarks/correspondence_speed.py --variants turbo-one-way,turbo``).
 #: With the copies' own eigenpairs (``*.turbo.jsonl``): 2.58 / 4.07; :data:`COARSE_FAST` 1.73 / 3.30;
 #: pyFM 6.62 / 5.21 on every third pair. With the copies' own eigenpairs each cut put back alone

@@ -11,7 +11,7 @@ two legs) to a part that merely lies close in space. All images move at once, so
 swinging between two vertices; the iteration stops when the number of moves stalls (after
 ~6-10 steps on the benchmark shapes) or after ``iterations`` steps.
 
-Measured: the README, "Smoothing the final map" (turbo's full lists with
+Measured: docs/measurements.md, "Smoothing the final map" (turbo's full lists with
 ``benchmarks/correspondence.py``, the accurate pipeline's maps with ``benchmarks/map_smoothing.py``).
 """
 
