@@ -9,9 +9,12 @@ list, and how many of turbo's maps with error > 5 were flagged. The last row is 
 close-call note (:func:`ilc.pipeline.close_call`, which suggests ``--accurate``). No pipeline is run.
 
     python benchmarks/turbo_escalation.py --collection TOSCA_r [--turbo turbo_close]
+    python benchmarks/turbo_escalation.py --collection FAUST_r --turbo heldout_turbo --accurate heldout_accurate
 
 ``--turbo``: the turbo records to read, ``results/<collection>.<name>.jsonl`` ("turbo", the default,
 made the stored ``turbo_escalation_*.txt``; "turbo_close": the current turbo's, ``*_close.txt``).
+``--accurate``: the slower pipeline's records instead of the full lists' default and ``--coarse
+--fast`` files (e.g. the held-out pairs' accurate run; one column then).
 """
 from __future__ import annotations
 
@@ -43,16 +46,21 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--collection", default="FAUST_r")
     ap.add_argument("--turbo", default="turbo", help="the turbo records: results/<collection>.<TURBO>.jsonl")
+    ap.add_argument("--accurate", nargs="+", default=None, metavar="NAME",
+                    help="the slower pipeline's records, results/<collection>.<NAME>.jsonl (later files win)")
     args = ap.parse_args(argv)
     turbo = load(args.collection, (args.turbo,))
-    slow = {"default": load(args.collection, DEFAULT_FILES), "c+fast": load(args.collection, COARSE_FAST_FILES)}
+    if args.accurate:
+        slow = {"accurate": load(args.collection, args.accurate)}
+    else:
+        slow = {"default": load(args.collection, DEFAULT_FILES), "c+fast": load(args.collection, COARSE_FAST_FILES)}
     pairs = [p for p in turbo if all(p in s for s in slow.values())]
     err = np.array([turbo[p]["error"] for p in pairs])
     product = np.array([turbo[p]["energy_form"] == "product" for p in pairs])
     bad = err > 5
     print(f"{args.collection}: {len(pairs)} pairs; turbo {err.mean():.2f} ({bad.sum()} maps > 5), "
           + ", ".join(f"{k} {np.mean([s[p]['error'] for p in pairs]):.2f}" for k, s in slow.items()))
-    print(f"{'rule':28s} {'flagged':>8s} {'-> default':>11s} {'-> c+fast':>10s} {'bad flagged':>12s}")
+    print(f"{'rule':28s} {'flagged':>8s}" + "".join(f" {'-> ' + k:>11s}" for k in slow) + f" {'bad flagged':>12s}")
     rules = []
     for share in (0.1, 0.2, 0.3):
         ratio = np.array([rival_ratio(turbo[p], share) for p in pairs])
@@ -61,8 +69,8 @@ def main(argv=None):
     rules.append(("close call (ilc match)", np.array([record_close_call(turbo[p]) for p in pairs])))
     for name, flag in rules:
         mixed = {k: np.where(flag, [s[p]["error"] for p in pairs], err).mean() for k, s in slow.items()}
-        print(f"{name:28s} {flag.mean():8.2f} {mixed['default']:11.2f} {mixed['c+fast']:10.2f}"
-              f" {int(np.sum(flag & bad)):>6d} / {int(bad.sum())}")
+        print(f"{name:28s} {flag.mean():8.2f}" + "".join(f" {mixed[k]:11.2f}" for k in slow)
+              + f" {int(np.sum(flag & bad)):>6d} / {int(bad.sum())}")
 
 
 if __name__ == "__main__":
