@@ -47,7 +47,7 @@ def heldout_pairs(names, test_pairs, same_class: bool = False, count: int | None
 
 
 def main(argv=None):
-    from ilc.datasets import MESH_EXTENSIONS, open_collection
+    from ilc.datasets import open_collection
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--collection", default="FAUST_r")
@@ -57,8 +57,7 @@ def main(argv=None):
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
     col = open_collection(args.collection)
-    names = sorted({p.stem for p in col.root.iterdir() if p.suffix in MESH_EXTENSIONS})
-    pairs = heldout_pairs(names, col.pairs(), args.same_class, args.count, args.seed)
+    pairs = heldout_pairs(col.names(), col.pairs(), args.same_class, args.count, args.seed)
     Path(args.out).write_text("".join(f"{a} {b}\n" for a, b in pairs))
     print(f"{len(pairs)} pairs of {args.collection} outside its test list -> {args.out}")
 

@@ -60,7 +60,9 @@ def main(argv=None):
     bad = err > 5
     print(f"{args.collection}: {len(pairs)} pairs; turbo {err.mean():.2f} ({bad.sum()} maps > 5), "
           + ", ".join(f"{k} {np.mean([s[p]['error'] for p in pairs]):.2f}" for k, s in slow.items()))
-    print(f"{'rule':28s} {'flagged':>8s}" + "".join(f" {'-> ' + k:>11s}" for k in slow) + f" {'bad flagged':>12s}")
+    widths = [11] + [10] * (len(slow) - 1)  # the columns of the stored tables
+    print(f"{'rule':28s} {'flagged':>8s}" + "".join(f" {'-> ' + k:>{w}s}" for k, w in zip(slow, widths))
+          + f" {'bad flagged':>12s}")
     rules = []
     for share in (0.1, 0.2, 0.3):
         ratio = np.array([rival_ratio(turbo[p], share) for p in pairs])
@@ -69,7 +71,7 @@ def main(argv=None):
     rules.append(("close call (ilc match)", np.array([record_close_call(turbo[p]) for p in pairs])))
     for name, flag in rules:
         mixed = {k: np.where(flag, [s[p]["error"] for p in pairs], err).mean() for k, s in slow.items()}
-        print(f"{name:28s} {flag.mean():8.2f}" + "".join(f" {mixed[k]:11.2f}" for k in slow)
+        print(f"{name:28s} {flag.mean():8.2f}" + "".join(f" {mixed[k]:{w}.2f}" for k, w in zip(slow, widths))
               + f" {int(np.sum(flag & bad)):>6d} / {int(bad.sum())}")
 
 
