@@ -945,6 +945,38 @@ def test_partial_veto_puts_a_limb_right(tosca, tmp_path_factory):
     assert any(alt["name"] == without.hypothesis and alt["disagreement"] <= 0.5 for alt in corr.alternatives)
 
 
+def test_swap_guard_holds_back_a_whole_mirror_only_when_asked():
+    """``guard_swap_all``: "swap all" (every symmetric pair's images exchanged, the body turned
+    round) passes the recheck's swap guard like "swapped-i" unless asked; one exchanged limb
+    pair always has to pass it."""
+    from ilc.pipeline import _is_swap
+
+    on, off = PipelineConfig(guard_swap_all=True), PipelineConfig()
+    assert _is_swap("relocated, swap all", on) and not _is_swap("relocated, swap all", off)
+    for cfg in (on, off):
+        assert _is_swap("relocated, swap 0-1", cfg)
+        assert not _is_swap("swapped-1", cfg) and not _is_swap("relocated", cfg)
+
+
+def test_a_turned_round_body_is_not_kept_by_the_swap_guard(faust, tmp_path_factory):
+    """FAUST_r tr_reg_001 -> tr_reg_042 under ``TURBO`` (a held-out pair, outside the test list):
+    the verification picks the right map, "relocated, swap all"; with the swap guard on it, the
+    recheck keeps the plain map, the body turned round (error ~52), since the two keep
+    distances about equally well; without it (the default) the right map stays, and the
+    turned body is among its rivals."""
+    from ilc.pipeline import TURBO
+
+    a, b = faust.shape("tr_reg_001"), faust.shape("tr_reg_042")
+    gt = GroundTruthDistances(b, faust.correspondence("tr_reg_042"), "test-tr_reg_042", tmp_path_factory.mktemp("gt"))
+    vts = faust.correspondence("tr_reg_001")
+    guarded = correspond(a, b, config=PipelineConfig(**TURBO, guard_swap_all=True))
+    assert 100 * map_error(guarded.point_map, vts, gt) > 40  # the failure it fixes
+    corr = correspond(a, b, config=PipelineConfig(**TURBO))
+    assert 100 * map_error(corr.point_map, vts, gt) < 5
+    assert corr.hypothesis.endswith("swap all")
+    assert any(alt["name"] == guarded.hypothesis and alt["disagreement"] > 0.8 for alt in corr.alternatives)
+
+
 def test_duplicate_contenders_are_refined_once(sphere_shape):
     """A contender whose verification map sends all but a sliver of the probed vertices where a
     higher-ranked one's does is dropped before refinement; a map differing on a part (a limb

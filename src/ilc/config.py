@@ -212,6 +212,18 @@ class PipelineConfig:
     but stretch distances more). Full rerun when the repair came (``*.auto_nocurv.jsonl``
     against ``*.auto_norepair.jsonl``): FAUST_r 3.92 -> 2.59, 10 pairs better by > 0.5 and
     none worse; TOSCA_r 4.01 -> 3.65, 10 better and 5 worse; ~2 s more per pair.
+    ``guard_swap_all``: whether the recheck's swap guard also holds back "swap all" (every
+    symmetric pair's images exchanged: the body turned round, as the "swapped-i" hypotheses
+    are, which it never held back). A body and its turned-round self keep distances equally
+    well, so the guard's 1.1x distortion test cannot tell them apart; it only keeps the plain
+    map whichever is right. False (every pipeline's default since 2026-12-25, sixteenth
+    session): the energy and the curvature tie-break decide, as for "swapped-i". Measured
+    (docs/measurements.md, "The swap guard and the turned-round body"): found on the held-out
+    FAUST_r pairs, where the guard had kept two turned-round bodies under :data:`TURBO`
+    (tr_reg_001 -> tr_reg_042 52.1 -> 2.4, tr_reg_002 -> tr_reg_046 50.2 -> 2.3; their mean
+    3.44 -> 2.78); no map changed by > 0.5 on the full test lists (:data:`TURBO`,
+    ``*.turbo_gsa.jsonl``; the default, ``*.auto_gsa.jsonl``), on TOSCA_r's held-out pairs, or on
+    a second FAUST_r held-out sample drawn afterwards (``heldout2_FAUST_r.txt``).
     ``k_polish``: after the choice (recheck, repair, veto: all on maps of ``k_final``), the
     kept map's ZoomOut goes on to this many eigenfunctions (the methods "zoomout" and
     "fast_zoomout"); it only refines the chosen map, so it cannot change which map is chosen.
@@ -530,6 +542,7 @@ class PipelineConfig:
     relocate_swaps: bool = True
     symmetry_assignments: int = SYMMETRY_ASSIGNMENTS
     swap_guard: float | None = 0.1
+    guard_swap_all: bool = False
     guard_samples: int = 100
     sampled_refine: bool = True
     refine_samples: int = 2000

@@ -623,8 +623,11 @@ def _repair_proposals(source: Shape, source_candidates, point_map: np.ndarray,
     return out
 
 
-def _is_swap(name: str) -> bool:
-    """Whether a hypothesis exchanges the images of symmetric landmarks ("relocated, swap 0-1")."""
+def _is_swap(name: str, cfg: PipelineConfig | None = None) -> bool:
+    """Whether a hypothesis exchanges the images of symmetric landmarks ("relocated, swap 0-1")
+    and so has to pass the swap guard (``"swap all"`` only with ``guard_swap_all``)."""
+    if cfg is not None and not cfg.guard_swap_all and name.endswith("swap all"):
+        return False
     return "swap " in name
 
 
@@ -980,8 +983,8 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             for i, r in close:
                 (done if i < cfg.recheck else deep).append(refined(r))
             best = min(done, key=lambda d: d[4])
-            plain = [d for d in done if not _is_swap(d[3]["name"])]
-            if _is_swap(best[3]["name"]) and plain:
+            plain = [d for d in done if not _is_swap(d[3]["name"], cfg)]
+            if _is_swap(best[3]["name"], cfg) and plain:
                 ref = min(plain, key=lambda d: d[4])
                 if not _passes_guard(source, target, best[1], ref[1], cfg):
                     best = ref
