@@ -215,8 +215,8 @@ class PipelineConfig:
     ``guard_swap_all``: whether the recheck's swap guard also holds back "swap all" (every
     symmetric pair's images exchanged: the body turned round, as the "swapped-i" hypotheses
     are, which it never held back). A body and its turned-round self keep distances equally
-    well, so the guard's 1.1x distortion test cannot tell them apart; it only keeps the plain
-    map whichever is right. False (every pipeline's default since 2026-12-25, sixteenth
+    well, so the guard's 1.1x distortion test cannot tell them apart: it keeps the plain map
+    whichever of the two is right. False (every pipeline's default since 2026-12-25, sixteenth
     session): the energy and the curvature tie-break decide, as for "swapped-i". Measured
     (docs/measurements.md, "The swap guard and the turned-round body"): found on the held-out
     FAUST_r pairs, where the guard had kept two turned-round bodies under :data:`TURBO`
