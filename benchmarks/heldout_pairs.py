@@ -53,6 +53,7 @@ def heldout_pairs(names, test_pairs, same_class: bool = False, count: int | None
 
 
 def main(argv=None):
+    from correspondence import read_pairs  # benchmarks/ is the script's own folder
     from ilc.datasets import open_collection
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -64,8 +65,7 @@ def main(argv=None):
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
     col = open_collection(args.collection)
-    exclude = [line.split() for line in Path(args.exclude).read_text().splitlines() if line.strip()] \
-        if args.exclude else []
+    exclude = read_pairs(args.exclude) if args.exclude else []
     pairs = heldout_pairs(col.names(), col.pairs(), args.same_class, args.count, args.seed, exclude)
     Path(args.out).write_text("".join(f"{a} {b}\n" for a, b in pairs))
     print(f"{len(pairs)} pairs of {args.collection} outside its test list -> {args.out}")

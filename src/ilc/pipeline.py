@@ -623,10 +623,10 @@ def _repair_proposals(source: Shape, source_candidates, point_map: np.ndarray,
     return out
 
 
-def _is_swap(name: str, cfg: PipelineConfig | None = None) -> bool:
+def _is_swap(name: str, cfg: PipelineConfig) -> bool:
     """Whether a hypothesis exchanges the images of symmetric landmarks ("relocated, swap 0-1")
     and so has to pass the swap guard (``"swap all"`` only with ``guard_swap_all``)."""
-    if cfg is not None and not cfg.guard_swap_all and name.endswith("swap all"):
+    if name.endswith("swap all") and not cfg.guard_swap_all:
         return False
     return "swap " in name
 
