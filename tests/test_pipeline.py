@@ -1001,6 +1001,76 @@ def test_duplicate_contenders_are_refined_once(sphere_shape):
     assert [i for i, _ in _distinct_contenders(shape, shape, close, 0, PipelineConfig(duplicate_share=0.5))] == [0]
 
 
+def test_recheck_fill_refines_the_best_distinct_maps(sphere_shape):
+    """``recheck_fill``: a duplicate among the best ``recheck`` hypotheses makes room for the
+    next distinct one (if it scores within ``recheck_fill`` of the best) instead of leaving the
+    recheck a contender short; hypotheses beyond ``recheck_margin`` stay out either way."""
+    from ilc.pipeline import _recheck_contenders
+
+    shape = sphere_shape
+    n = shape.n_vertices
+    identity = np.arange(n)
+    far = int(np.argmax(np.linalg.norm(shape.vertices - shape.vertices[0], axis=1)))
+    sliver = identity.copy()
+    sliver[:3] = far
+    part, other = identity.copy(), identity.copy()
+    part[: n // 5] = far
+    other[-(n // 5):] = 0
+    ranked = [{"name": "a", "score": 1.0, "p2p": identity}, {"name": "b", "score": 1.1, "p2p": sliver},
+              {"name": "c", "score": 1.2, "p2p": part}, {"name": "d", "score": 1.3, "p2p": other},
+              {"name": "e", "score": 2.5, "p2p": other[::-1].copy()}]
+    cfg = PipelineConfig(duplicate_share=0.02, recheck=2, veto_depth=3)
+
+    def names(c):
+        return [(i, r["name"]) for i, r in _recheck_contenders(shape, shape, ranked, 0, c)]
+
+    assert names(cfg) == [(0, "a"), (2, "c")]  # the duplicate "b" dropped: one chosen from, one for the veto
+    assert names(replace(cfg, recheck_fill=1.0)) == [(0, "a"), (1, "c"), (2, "d")]
+    assert names(replace(cfg, recheck_fill=1.0, veto_depth=5)) == [(0, "a"), (1, "c"), (2, "d")]  # "e": > 2x
+    # below the first three places only within recheck_fill of the best's score
+    assert names(replace(cfg, recheck_fill=0.25)) == [(0, "a"), (1, "c")]
+    for bad in (True, -0.1, "0.05"):
+        with pytest.raises(InvalidArgumentError, match="recheck_fill"):
+            correspond(shape, shape, config=replace(cfg, recheck_fill=bad))
+
+
+def test_a_duplicate_no_longer_keeps_the_right_map_out_of_the_recheck(tosca, tmp_path_factory):
+    """TOSCA_r victoria1 -> victoria25 under ``TURBO``: the right map ("relocated, swap 2-3",
+    its five landmark pairs right) ranks fourth on the copies, behind a duplicate of the first;
+    without ``recheck_fill`` it is not refined and a map with a limb mirrored stays."""
+    from ilc.pipeline import TURBO
+
+    a, b = tosca.shape("victoria1"), tosca.shape("victoria25")
+    gt = GroundTruthDistances(b, tosca.correspondence("victoria25"), "test-victoria25", tmp_path_factory.mktemp("gt"))
+    vts = tosca.correspondence("victoria1")
+    unfilled = correspond(a, b, config=PipelineConfig(**{**TURBO, "recheck_fill": None}))
+    assert 100 * map_error(unfilled.point_map, vts, gt) > 10
+    corr = correspond(a, b, config=PipelineConfig(**TURBO))
+    assert 100 * map_error(corr.point_map, vts, gt) < 4
+    assert corr.hypothesis == "relocated, swap 2-3"
+
+
+def test_a_rival_held_back_by_the_guard_does_not_start_the_reverse_run(faust, tmp_path_factory):
+    """FAUST_r tr_reg_060 -> tr_reg_063 under ``TURBO`` with the recheck filled without a
+    margin (``recheck_fill=1.0``): the "relocated, swap 2-3" it brings in scores lower than the
+    kept map but fails the swap guard (``refused`` among the alternatives); counted as a close
+    call it starts the reverse run, whose map (a limb exchanged) the reverse check then keeps."""
+    from ilc.pipeline import TURBO
+
+    a, b = faust.shape("tr_reg_060"), faust.shape("tr_reg_063")
+    gt = GroundTruthDistances(b, faust.correspondence("tr_reg_063"), "test-tr_reg_063", tmp_path_factory.mktemp("gt"))
+    vts = faust.correspondence("tr_reg_060")
+    filled = {**TURBO, "recheck_fill": 1.0}
+    corr = correspond(a, b, config=PipelineConfig(**filled))
+    assert 100 * map_error(corr.point_map, vts, gt) < 3 and corr.reverse["skipped"]
+    held = [alt for alt in corr.alternatives if alt["refused"]]
+    assert held and all(alt["score"] < corr.score for alt in held)
+    counted = correspond(a, b, config=PipelineConfig(**{**filled, "reverse_close_call_refused": True}))
+    assert not counted.reverse["skipped"] and 100 * map_error(counted.point_map, vts, gt) > 10
+    # turbo's own margin (0.05) leaves that rival out, and the right map stays either way
+    assert 100 * map_error(correspond(a, b, config=PipelineConfig(**TURBO)).point_map, vts, gt) < 3
+
+
 def test_none_discount_does_not_grow_with_the_coverage_term():
     """The "none" hypothesis is discounted by a share of its energy without the coverage part:
     two maps differing only in their uncovered share get the same discount."""
@@ -1208,5 +1278,10 @@ def test_reverse_check_is_left_out_below_reverse_below(example):
                            alternatives=[{"score": 1.04e-5, "disagreement": 0.5}])
     assert close_call(prod)
     assert not close_call(SimpleNamespace(**{**vars(prod), "alternatives": [{"score": 2e-5, "disagreement": 0.5}]}))
+    # a rival a guard held back (refused) counts unless asked not to (reverse_close_call_refused)
+    held = SimpleNamespace(energy_form="sum", energy={"energy": 0.5}, score=0.5,
+                           alternatives=[{"score": 0.45, "disagreement": 0.3, "refused": True}])
+    assert close_call(held) and not close_call(held, refused=False)
+    assert not reverse_skipped(held, gated) and reverse_skipped(held, replace(gated, reverse_close_call_refused=False))
     assert reverse_skipped(SimpleNamespace(energy_form="sum", energy={"energy": 0.5}), PipelineConfig(reverse_below=0.6))
     assert not reverse_skipped(SimpleNamespace(energy_form="sum", energy={"energy": 0.01}), PipelineConfig(reverse_below=None))

@@ -305,7 +305,7 @@ def match(
     accurate: bool = typer.Option(
         False, "--accurate", help="Every choice at full resolution (the library's default PipelineConfig()): "
         "the most accurate setting (full lists FAUST_r 1.57 / TOSCA_r 2.45, against the "
-        "default's 1.93 / 2.76), "
+        "default's 1.93 / 2.72), "
         "about 7-14 s on a 5k pair, slower than pyFM (0.7x its speed).",
     ),
     fast: bool = typer.Option(
@@ -331,8 +331,8 @@ def match(
         "high or the choice was close, the chosen map fitted again with the landmarks' orientation and "
         "refined to 130 eigenfunctions on the full meshes, a tie with the body turned round settled by "
         "curvature, a rival that puts one limb right kept where it keeps distances clearly better, the final "
-        "map smoothed: ~5x pyFM's speed (median of ten pairs: FAUST_r 5.6x, TOSCA_r 5.3x), full lists "
-        "FAUST_r 1.93 / TOSCA_r 2.76 (pyFM 6.62 / 5.21 on every third pair).",
+        "map smoothed: ~5x pyFM's speed (median of ten pairs: FAUST_r 5.5x, TOSCA_r 5.4x), full lists "
+        "FAUST_r 1.93 / TOSCA_r 2.72 (pyFM 6.62 / 5.21 on every third pair).",
     ),
     escalate: bool = typer.Option(
         False, "--escalate", help="Where the choice was a close call (a rival map within 5 % of the kept one's "

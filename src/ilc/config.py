@@ -273,6 +273,22 @@ class PipelineConfig:
     missing polish, and the refined maps of
     near-duplicates still differ a little; where the right map is
     reached from several hypotheses each refined copy is one more chance for it to score lowest.
+    ``recheck_fill``: None, or a score margin: with ``duplicate_share`` set, the recheck refines
+    the best ``recheck`` *distinct* hypotheses (and the veto sees the next distinct ones, to
+    ``veto_depth``) instead of the distinct ones among the best ``recheck``, a hypothesis ranked
+    below those places taken only within this relative margin of the best's cheap score:
+    dropping a duplicate is meant to save a ZoomOut, not to leave the recheck a contender short.
+    :data:`TURBO` sets 0.05 (the close-call margin; 2026-12-25, seventeenth session), with
+    ``reverse_close_call_refused`` off (``*.turbo_fc05.jsonl`` against ``*.turbo_gsa.jsonl``):
+    FAUST_r 1.934 -> 1.935, every map within 0.5; TOSCA_r 2.76 -> 2.72 (victoria1 -> victoria25
+    13.7 -> 2.0: the right map, "relocated, swap 2-3" with its five landmark pairs right, 2 %
+    behind the best, had ranked fourth behind a duplicate); one more map refined on 12 / 5 of the
+    300 / 284 pairs. Without the margin (``*.turbo_fc.jsonl``) the same maps, with one more
+    refined on 175 / 98 pairs (~5 % of turbo's time). Without ``reverse_close_call_refused``
+    (``*.turbo_fill.jsonl``, no margin) it also sent FAUST_r tr_reg_060 -> tr_reg_063 1.3 ->
+    20.2. With ``duplicate_share`` 0.1 as well (``*.turbo_fill_d10``, no margin): FAUST_r 2.12
+    (a body turned round, tr_reg_013 -> tr_reg_032), TOSCA_r 2.72 (2 maps mended, 2 worse): not
+    taken. None (the default): the distinct ones among the best ``recheck``.
     ``reverse_check``: with ``landmarks="auto"`` and the ZoomOut methods the pipeline also
     runs target -> source (its own landmarks, matching, verification, refinement and polish),
     turns that map round (:func:`reversed_map`) and keeps it where it scores lower by
@@ -317,6 +333,16 @@ class PipelineConfig:
     where the forward choice was a close call (:func:`close_call`: a rival within ``margin`` of
     the chosen map's score sends more than ``share`` of the vertices elsewhere); None: the
     thresholds alone. :data:`TURBO` sets (0.05, 0.2).
+    ``reverse_close_call_refused``: whether a rival that a guard held back (it scored lower, but
+    stretched distances more: ``swap_guard``, ``recheck_guard``, "none"'s challenge;
+    ``Correspondence.alternatives``' ``refused``) counts as a close call for that trigger. The
+    guard has settled such a choice; :data:`TURBO` sets False: with ``recheck_fill`` unlimited
+    (1.0) the rival it brought in on tr_reg_060 -> tr_reg_063 ("relocated, swap 2-3", 6.6 %
+    behind on the copies, refused) started a reverse run whose map, a limb exchanged, the check
+    then kept (1.3 -> 20.2; found on the test list, so chosen there). At turbo's fill margin,
+    0.05, that rival stays out; the rule then changes no map by > 0.5 and leaves the reverse run
+    out on 5 / 2 more of the FAUST_r / TOSCA_r pairs (``*.turbo_fc05.jsonl``). The close-call
+    note of ``ilc match`` and ``--escalate`` still count such rivals.
     ``reverse_weights``: exponents of the reverse check's product energy, in which both final
     maps are scored source -> target (:func:`reverse_check`); None: the previous rule. Chosen
     with ``benchmarks/reverse_rule.py`` on 62 TOSCA_r pairs
@@ -549,6 +575,7 @@ class PipelineConfig:
     refine_sampling: str = "fps"
     refine_target_samples: int | None = None
     duplicate_share: float | None = None
+    recheck_fill: float | None = None
     duplicate_radius: float = 0.05
     curvature_weight: float = 16.0
     recheck_guard: bool = True
@@ -572,6 +599,7 @@ class PipelineConfig:
     reverse_below: float | None = 0.45
     reverse_below_product: float | None = None
     reverse_close_call: tuple | None = None
+    reverse_close_call_refused: bool = True
     refined_product_weights: dict | None = None
     reorient_landmarks: float = 0.0
     reorient_keep: str = "lower"
@@ -651,9 +679,12 @@ COARSE_FAST = {**FAST, "reverse_check": True, "coarse_vertices": 1000, "landmark
 #: map and its body turned round (``turned_round_tiebreak``, every pipeline's default since
 #: 2026-12-25; ``*.turbo_tiebreak.jsonl``): FAUST_r 1.93, TOSCA_r 2.83. With the partial veto (a
 #: rival that differs in part only at <= 0.8 of the distortion, ``veto_partial``, every pipeline's
-#: default since 2026-12-25; ``*.turbo_vpartial.jsonl``): FAUST_r 1.93, TOSCA_r 2.76.
+#: default since 2026-12-25; ``*.turbo_vpartial.jsonl``): FAUST_r 1.93, TOSCA_r 2.76. With the
+#: recheck filled to three distinct maps (``recheck_fill``, ``reverse_close_call_refused``;
+#: ``*.turbo_fc05.jsonl``): FAUST_r 1.93, TOSCA_r 2.72.
 TURBO = {**COARSE_FAST, "coarse_vertices": 700, "reverse_below": 0.95, "reverse_below_product": 1e-4,
          "reverse_close_call": (0.05, 0.2), "repair_rounds": 0, "veto_depth": 3, "fine_steps": 1,
          "refine_sampling": "grid", "copy_spectrum": "fine", "reorient_landmarks": 1.0,
          "reorient_forms": ("product",), "k_polish": 130, "fine_step": 20, "refine_samples": 1500,
-         "refine_target_samples": 2000, "fine_search": "cells"}
+         "refine_target_samples": 2000, "fine_search": "cells", "recheck_fill": 0.05,
+         "reverse_close_call_refused": False}

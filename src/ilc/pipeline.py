@@ -128,7 +128,8 @@ class Correspondence:
         share of sampled source vertices that map more than 0.05 sqrt(target area) away
         (Euclidean) from where the chosen map sends them, both maps at ``k_final``. A rival
         that scores almost as well and disagrees on a large part of the shape means the
-        choice was a close call.
+        choice was a close call. ``refused``: True where the rival scored lower but a
+        distortion guard held it back (``PipelineConfig.swap_guard``, ``recheck_guard``).
     alternative_maps : sequence of (fmap, point_map)
         The maps of ``alternatives``, in the same order: functional map (target functions ->
         source functions, at ``k_final``) and (n_source,) int64 point map source -> target,
@@ -771,6 +772,28 @@ def _disagreement(source: Shape, target: Shape, p2p_a, p2p_b, seed: int, radius:
     return float(far.mean())
 
 
+def _recheck_contenders(source: Shape, target: Shape, ranked, seed: int, cfg: PipelineConfig):
+    """The verified hypotheses the refined recheck refines: (place, hypothesis) pairs, best
+    first; the energy chooses among those placed below ``recheck``, the veto sees the rest.
+
+    The hypotheses ranked within ``recheck_margin`` of the best, without duplicates
+    (:func:`_distinct_contenders`): the first ``max(recheck, veto_depth)`` of them, placed by
+    rank, or with ``recheck_fill`` the first that many distinct ones, placed in that order
+    (those ranked below that depth only within ``recheck_fill`` of the best's score).
+    ``ranked``: the verification's hypotheses, best first (each with ``score`` and ``p2p``).
+    """
+    depth = max(cfg.recheck, cfg.veto_depth if cfg.distortion_veto is not None else 0)
+    fill = cfg.recheck_fill is not None
+    best = ranked[0]["score"]
+    close = [(i, r) for i, r in enumerate(ranked if fill else ranked[:depth])
+             if r["score"] <= (1 + cfg.recheck_margin) * best
+             and (i < depth or r["score"] <= (1 + cfg.recheck_fill) * best)]
+    close = _distinct_contenders(source, target, close, seed, cfg)
+    if fill:
+        close = list(enumerate(r for _, r in close[:depth]))
+    return close
+
+
 def _distinct_contenders(source: Shape, target: Shape, close, seed: int, cfg: PipelineConfig):
     """``close`` (rank, hypothesis) without those whose verification map duplicates a
     higher-ranked one's (see ``duplicate_share``): refining the same map twice costs a
@@ -785,13 +808,15 @@ def _distinct_contenders(source: Shape, target: Shape, close, seed: int, cfg: Pi
     return kept
 
 
-def _alternatives(source: Shape, target: Shape, p2p, rivals, seed: int, radius: float = 0.05):
+def _alternatives(source: Shape, target: Shape, p2p, rivals, seed: int, refused=(), radius: float = 0.05):
     """The refined rivals of the kept map ``p2p``, best first: :attr:`Correspondence.alternatives`
-    and :attr:`Correspondence.alternative_maps`."""
+    and :attr:`Correspondence.alternative_maps`; ``refused``: the rivals a guard held back."""
     ranked = sorted(rivals, key=lambda d: d[4])
+    held = {id(d) for d in refused}
     alternatives = [{"name": r["name"], "energy": {k: float(v) for k, v in e.items()}, "score": float(score),
-                     "disagreement": _disagreement(source, target, p2p_r, p2p, seed, radius)}
-                    for _, p2p_r, e, r, score in ranked]
+                     "disagreement": _disagreement(source, target, p2p_r, p2p, seed, radius),
+                     "refused": id(d) in held}
+                    for d in ranked for _, p2p_r, e, r, score in (d,)]
     return alternatives, [(C_r, np.asarray(p2p_r, dtype=np.int64)) for C_r, p2p_r, *_ in ranked]
 
 
@@ -960,10 +985,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
         ranked = selection.ranked
         probe = _selection_probe(source, selection, cfg)
         # the energy chooses among the first ``recheck`` contenders; the veto looks deeper
-        depth = max(cfg.recheck, cfg.veto_depth if cfg.distortion_veto is not None else 0)
-        close = [(i, r) for i, r in enumerate(ranked[:depth])
-                 if r["score"] <= (1 + cfg.recheck_margin) * ranked[0]["score"]]
-        close = _distinct_contenders(source, target, close, seed, cfg)
+        close = _recheck_contenders(source, target, ranked, seed, cfg)
         challengers = []
         if cfg.recheck_none and not any(r["name"] == "none" for _, r in close):
             challengers = [r for r in ranked if r["name"] == "none"]
@@ -982,28 +1004,34 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
             done, deep = [], []
             for i, r in close:
                 (done if i < cfg.recheck else deep).append(refined(r))
+            refused = []  # the maps a guard held back although they scored lower
             best = min(done, key=lambda d: d[4])
             plain = [d for d in done if not _is_swap(d[3]["name"], cfg)]
             if _is_swap(best[3]["name"], cfg) and plain:
                 ref = min(plain, key=lambda d: d[4])
                 if not _passes_guard(source, target, best[1], ref[1], cfg):
+                    refused.append(best)
                     best = ref
             if cfg.recheck_guard and best is not done[0]:
                 # overturning the verification's choice: only with distances kept about as well
                 # (a map with one limb pair exchanged can score lower on the descriptor terms)
                 if not _passes_guard(source, target, best[1], done[0][1], cfg):
+                    refused.append(best)
                     best = done[0]
             for r in challengers:
                 # "no landmarks" ranked low on its cheap map: its refined map may still be the best
                 challenger = refined(r)
                 deep.append(challenger)
-                if challenger[4] < best[4] and _passes_guard(source, target, challenger[1], best[1], cfg):
-                    best = challenger
+                if challenger[4] < best[4]:
+                    if _passes_guard(source, target, challenger[1], best[1], cfg):
+                        best = challenger
+                    else:
+                        refused.append(challenger)
             rivals = [d for d in done + deep if d is not best]
             C, p2p, energy, r, _ = best
             chosen = {"name": r["name"], "pairs": r["pairs"], "energy": energy}
         else:
-            rivals = []
+            rivals, refused = [], []
             C, p2p = run(selection.fmap, selection.pairs)
             # the user gets a ground-truth-free quality figure for every map
             chosen["energy"] = _energy(source, target, p2p, probe, selection.descriptors, cfg)
@@ -1040,7 +1068,7 @@ def refine_map(source: Shape, target: Shape, selection: Selection, method: str =
                 C, p2p, chosen, rivals = _take_rival(pick, kept, rivals)
                 repairs = list(label)
     kept_score = _ranking(chosen["name"], chosen["energy"], cfg)
-    alternatives, alternative_maps = _alternatives(source, target, p2p, rivals, seed)
+    alternatives, alternative_maps = _alternatives(source, target, p2p, rivals, seed, refused)
     if _polishes(cfg, C, method):
         with timer("polish"):
             C, p2p = _polish(source, target, C, method, ss.mass, seed, cfg)
@@ -1108,23 +1136,25 @@ def reverse_skipped(corr: Correspondence, config: PipelineConfig | None = None) 
     below = cfg.reverse_below if corr.energy_form == "sum" else cfg.reverse_below_product
     if below is None or float(corr.energy["energy"]) >= below:
         return False
-    return cfg.reverse_close_call is None or not close_call(corr, *cfg.reverse_close_call)
+    return cfg.reverse_close_call is None or not close_call(corr, *cfg.reverse_close_call,
+                                                            refused=cfg.reverse_close_call_refused)
 
 
-def close_call(corr: Correspondence, margin: float = 0.05, share: float = 0.2) -> bool:
+def close_call(corr: Correspondence, margin: float = 0.05, share: float = 0.2, refused: bool = True) -> bool:
     """Whether the choice of ``corr`` was a close call: one of its ``alternatives`` scores within
     ``margin`` of its ``score`` (relative: a ratio in the product form, a difference over
     ``|score|`` in the sum form) and sends more than ``share`` of the sampled vertices elsewhere
     (``disagreement``). On turbo's full-list maps (``benchmarks/correspondence.py --report``,
     ``*.report_turbo_fine.txt``) it flagged 24 of 284 TOSCA_r maps, 10 of the 37 with error > 5."""
-    return bool(close_rivals(corr, margin, share))
+    return bool(close_rivals(corr, margin, share, refused))
 
 
-def close_rivals(corr: Correspondence, margin: float = 0.05, share: float = 0.2) -> list[dict]:
+def close_rivals(corr: Correspondence, margin: float = 0.05, share: float = 0.2, refused: bool = True) -> list[dict]:
     """The ``alternatives`` of ``corr`` that make its choice a close call (:func:`close_call`)."""
     s = float(corr.score)
     return [alt for alt in corr.alternatives
-            if _relative_score(alt["score"], s, corr.energy_form) < margin and alt["disagreement"] > share]
+            if _relative_score(alt["score"], s, corr.energy_form) < margin and alt["disagreement"] > share
+            and (refused or not alt.get("refused", False))]
 
 
 def reverse_check(source: Shape, target: Shape, selection: Selection, corr: Correspondence,
@@ -1403,6 +1433,9 @@ def _check_config(cfg: PipelineConfig, method: str) -> None:
         raise InvalidArgumentError(f"reorient_forms must be a list of 'sum' and/or 'product', got {cfg.reorient_forms!r}")
     if not cfg.reorient_landmarks >= 0:
         raise InvalidArgumentError(f"reorient_landmarks must be >= 0, got {cfg.reorient_landmarks!r}")
+    fill = cfg.recheck_fill
+    if fill is not None and (isinstance(fill, bool) or not isinstance(fill, (int, float, np.number)) or not fill >= 0):
+        raise InvalidArgumentError(f"recheck_fill must be None or a score margin >= 0, got {fill!r}")
     screen = cfg.sign_screen
     if (not isinstance(screen, (tuple, list)) or len(screen) != 2
             or not all(isinstance(x, (int, np.integer)) and x >= 1 for x in screen)):
