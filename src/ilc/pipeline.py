@@ -129,7 +129,8 @@ class Correspondence:
         (Euclidean) from where the chosen map sends them, both maps at ``k_final``. A rival
         that scores almost as well and disagrees on a large part of the shape means the
         choice was a close call. ``refused``: True where the rival scored lower but a
-        distortion guard held it back (``PipelineConfig.swap_guard``, ``recheck_guard``).
+        distortion guard held it back (``PipelineConfig.swap_guard``, ``recheck_guard``, the
+        guard on "none"'s challenge, ``recheck_none``).
     alternative_maps : sequence of (fmap, point_map)
         The maps of ``alternatives``, in the same order: functional map (target functions ->
         source functions, at ``k_final``) and (n_source,) int64 point map source -> target,
@@ -813,10 +814,12 @@ def _alternatives(source: Shape, target: Shape, p2p, rivals, seed: int, refused=
     and :attr:`Correspondence.alternative_maps`; ``refused``: the rivals a guard held back."""
     ranked = sorted(rivals, key=lambda d: d[4])
     held = {id(d) for d in refused}
-    alternatives = [{"name": r["name"], "energy": {k: float(v) for k, v in e.items()}, "score": float(score),
-                     "disagreement": _disagreement(source, target, p2p_r, p2p, seed, radius),
-                     "refused": id(d) in held}
-                    for d in ranked for _, p2p_r, e, r, score in (d,)]
+    alternatives = []
+    for rival in ranked:
+        _, p2p_r, e, r, score = rival
+        alternatives.append({"name": r["name"], "energy": {k: float(v) for k, v in e.items()}, "score": float(score),
+                             "disagreement": _disagreement(source, target, p2p_r, p2p, seed, radius),
+                             "refused": id(rival) in held})
     return alternatives, [(C_r, np.asarray(p2p_r, dtype=np.int64)) for C_r, p2p_r, *_ in ranked]
 
 
