@@ -159,11 +159,11 @@ class GroundTruthDistances:
             table = np.empty((len(self.unique), shape.n_vertices), dtype=np.float16)
             for i, v in enumerate(self.unique):
                 table[i] = geodesic_distance(shape, int(v))
-            tmp = path.with_suffix(f".tmp{np.random.randint(1 << 30)}.npy")
-            np.save(tmp, table)
-            import os
+            from .io import atomic_output
 
-            os.replace(tmp, path)
+            # a unique temporary name (mkstemp): parallel test workers may fill the same cache
+            with atomic_output(path, suffix=".npy") as tmp:
+                np.save(tmp, table)
             self.table = table
 
     def errors(self, predicted: np.ndarray) -> np.ndarray:
