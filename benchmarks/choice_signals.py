@@ -37,14 +37,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 TERM_SIZES = (30, 60, 100)
 TERMS = ("comm", "orth", "off")
@@ -159,7 +156,7 @@ def main():
         return report(args.report)
     if not (args.pairs and args.out):
         ap.error("--pairs and --out (or --report)")
-    from correspondence import read_pairs
+    from correspondence import read_pairs  # benchmarks/ is on sys.path when run as a script
 
     from ilc.datasets import open_collection
 
